@@ -4,7 +4,8 @@ import pytest
 
 from mlbiradar.board.dma import FrameReceiver, decode_products, encode_cells, encode_packet
 from mlbiradar.config import RadarConfig
-from mlbiradar.packets import FrameMeta, build_packet, parse_packet
+from mlbiradar.errors import InputError
+from mlbiradar.packets import FrameMeta, build_packet, decode_cells, parse_packet
 from mlbiradar.types import FrameProducts
 
 
@@ -14,9 +15,12 @@ def _products(cfg, frame=3, seed=1):
     # binary32 powers over the whole range the fabric emits (integers up to ~2^50 and fractions)
     power = (rng.random((n, b)) * 2.0 ** rng.integers(-8, 50, size=(n, b))).astype(np.float32).astype(np.float64)
     power[0, 0] = 0.0
-    phases = rng.integers(-2**15, 2**15, size=(4, n, b))
+    phases = rng.integers(-2**15, 2**15, size=(4, n, b)).astype(np.int16)
+    ref = rng.integers(-2**15, 2**15, size=(n, b)).astype(np.int16)
+    phases[:, 0, :4] = ref[0, :4] = [-2**15, 2**15 - 1, -1, 0]  # the extremes of the words
     return FrameProducts(frame_index=frame, first_chirp=frame * 100, n_chirps=n, cube=np.zeros((5, n, b)),
-                         power=power, power_to_dbm_db=0.0, phases=phases, phase_lsb_rad=2 * np.pi / 2**16)
+                         power=power, power_to_dbm_db=0.0, phases=phases, phase_lsb_rad=2 * np.pi / 2**16,
+                         ref_phase=ref)
 
 
 @pytest.fixture
@@ -32,14 +36,25 @@ def test_roundtrip_matches_packets_golden_model(small):
     ref = build_packet(FrameMeta(p.frame_index, p.first_chirp, 12345678901), small.n_range_bins,
                        small.chirps_per_frame, cells, data_width=128, sequence=7)
     assert buf == ref
+    # the cell words as packets.decode_cells reads them with CELL_LAYOUT, bits [127:112] zero
+    f = decode_cells(parse_packet(buf).cells)
+    names = ("phase_az1", "phase_az2", "phase_el1", "phase_el2")
+    for i, k in enumerate(names):
+        assert np.array_equal(f[k], p.phases[i].T.reshape(-1)), k
+    assert np.array_equal(f["phase_ref"], p.ref_phase.T.reshape(-1))
+    assert not np.any(parse_packet(buf).cells[:, 3] >> 16)
     q = decode_products(parse_packet(buf), small)
     assert np.array_equal(q.power, p.power) and np.array_equal(q.phases, p.phases)
+    assert np.array_equal(q.ref_phase, p.ref_phase) and q.ref_phase.dtype == q.phases.dtype == np.int16
     assert q.frame_index == 3 and q.first_chirp == 300 and q.fabric == "board"
-    # rebuilt cube: equal amplitudes, the measured phase differences
-    d = np.angle(q.cube[1:] * np.conj(q.cube[0]))
-    want = np.angle(np.exp(1j * p.phases * p.phase_lsb_rad))
+    # rebuilt cube: equal amplitudes, ref at its own phase, the others at ref + difference
     ok = q.power > 0
-    assert np.allclose(d[:, ok], want[:, ok], atol=1e-9)
+    lsb = p.phase_lsb_rad
+    assert np.allclose(np.abs(q.cube), np.sqrt(q.power * 2.0 ** 16 / 5)[None])
+    d = np.angle(q.cube[1:] * np.conj(q.cube[0]))
+    assert np.allclose(d[:, ok], np.angle(np.exp(1j * p.phases * lsb))[:, ok], atol=1e-9)
+    r = np.angle(q.cube[0] * np.exp(-1j * p.ref_phase * lsb))
+    assert np.abs(r[ok]).max() < 1e-9
 
 
 def test_receiver_counts_gaps_incomplete_and_bad_packets(small):
@@ -66,3 +81,19 @@ def test_wrong_shape_is_refused(small):
     other = RadarConfig(samples_per_chirp=1024, chirps_per_frame=16, max_range_m=1500)
     with pytest.raises(ValueError, match="n_bins"):
         decode_products(parse_packet(encode_packet(p)), other)
+
+
+def test_cells_that_cannot_be_the_kernels_are_refused(small):
+    p = _products(small)
+    pkt = parse_packet(encode_packet(p))
+    pkt.cells[5, 3] |= np.uint32(1 << 20)  # a reserved bit [127:112]
+    with pytest.raises(InputError, match="127:112"):
+        decode_products(pkt, small)
+    p.ref_phase = None
+    with pytest.raises(InputError, match="ref_phase"):
+        encode_cells(p)
+    p = _products(small)
+    p.phases = p.phases.astype(np.int64)
+    p.phases[1, 2, 3] = 2 ** 15  # +pi must already be the word -2^15
+    with pytest.raises(InputError, match="int16"):
+        encode_cells(p)

@@ -322,7 +322,7 @@ def _same(a, b):
     assert (a.frame_index, a.first_chirp, a.n_chirps, a.fabric) == (b.frame_index, b.first_chirp, b.n_chirps, b.fabric)
     assert a.power_to_dbm_db == b.power_to_dbm_db
     assert a.phase_lsb_rad == b.phase_lsb_rad or (np.isnan(a.phase_lsb_rad) and np.isnan(b.phase_lsb_rad))
-    for k in ("cube", "power", "phases", "range_profiles"):
+    for k in ("cube", "power", "phases", "ref_phase", "range_profiles"):
         x, y = getattr(a, k), getattr(b, k)
         assert (x is None) == (y is None), k
         if x is not None:
@@ -373,6 +373,39 @@ def test_bad_product_recordings_name_the_file(cfg, products, tmp_path):
     (tmp_path / "p" / "frame_00000000.npz").write_bytes(b"not a zip")
     with pytest.raises(InputError, match="frame_00000000.npz"):
         R.read_products(tmp_path / "p").frame(0)
+
+
+def _drop_ref_phase(npz: Path) -> None:
+    with np.load(npz) as z:
+        a = {k: z[k] for k in z.files if k != "ref_phase"}
+    np.savez(npz, **a)
+
+
+def test_version_1_product_recordings_still_read(cfg, products, tmp_path):
+    """Before version 2 a frame had no ref_phase and the board cube was rebuilt with ref at
+    phase 0: such a recording still reads, as it did; a version-2 board frame without its
+    ref_phase is refused by name."""
+    _, board = products
+    with R.ProductRecorder(tmp_path / "p", cfg) as rec:
+        rec.write(board[0])
+    h = tmp_path / "p" / R.HEADER_NAME
+    d = json.loads(h.read_text())
+    assert d["version"] == R.PRODUCTS_VERSION == 2
+    npz = tmp_path / "p" / "frame_00000000.npz"
+    _drop_ref_phase(npz)
+    with pytest.raises(InputError, match="ref_phase"):
+        R.read_products(tmp_path / "p").frame(0)
+    h.write_text(json.dumps(dict(d, version=1)))
+    q = R.read_products(tmp_path / "p").frame(0)
+    b = board[0]
+    assert q.ref_phase is None and np.array_equal(q.phases, b.phases) and np.array_equal(q.power, b.power)
+    amp = np.sqrt(b.power * 2.0 ** 16 / cfg.n_channels)
+    assert np.array_equal(q.cube[0], amp.astype(np.complex128))  # v1: ref at phase 0
+    assert np.allclose(q.cube[1:] * np.conj(q.cube[0]), b.cube[1:] * np.conj(b.cube[0]))
+    for bad in (0, True, "2", 3):
+        h.write_text(json.dumps(dict(d, version=bad)))
+        with pytest.raises(InputError, match="version"):
+            R.read_products(tmp_path / "p")
 
 
 def test_bench_contract():

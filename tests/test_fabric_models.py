@@ -145,10 +145,35 @@ def test_cordic_phase_error_bound():
     print(f"CORDIC aux-ref phase error: max {worst:.3f} LSB = {worst * F.phase_lsb_rad() * 1e6:.1f} urad, "
           f"rms {np.sqrt(np.mean(err ** 2)):.3f} LSB")
     assert worst < 0.95
+    # the ref channel's own phase: one channel's CORDIC, one rounding
+    ph, ref = P.phase_words_fixed(c)
+    assert np.array_equal(ph, P.phases_fixed(c)) and np.array_equal(ref, P.ref_phase_fixed(c))
+    assert ref.dtype == np.int16 and ref.shape == c.shape[1:]
+    err_ref = (ref - P.ref_phase_float(c) + 2 ** 15) % 2 ** 16 - 2 ** 15
+    worst_ref = np.abs(err_ref).max()
+    print(f"CORDIC ref phase error: max {worst_ref:.3f} LSB, rms {np.sqrt(np.mean(err_ref ** 2)):.3f} LSB")
+    assert worst_ref < 0.74  # bound 0.5 + 0.14 + 0.08 + ~0.01 = 0.73
     # extremes and exact angles
     ext = np.array([[1 + 0j, 1j, -1 + 0j, -1j, -(2 ** 31) - 1j * 2 ** 31]] * 5)
     ext[0] = 1
     assert np.array_equal(P.phases_fixed(ext)[0], [0, 16384, -32768, -16384, -24576])
+    assert np.array_equal(P.ref_phase_fixed(ext[1:]), [0, 16384, -32768, -16384, -24576])
+
+
+def test_phase_words_wrap_to_int16_at_pi():
+    """+pi and -pi are one word, -2^15, in the fixed model (as ap_int<16> wraps in the kernel)
+    and in the float reference (np.angle's +pi would read +2^15)."""
+    big = 2 ** 31 - 1
+    ref = np.array([-big + 1j, -big - 1j, -1 + 0j, 1 + 0j, 1 + 0j])
+    aux = np.array([1 + 0j, 1 + 0j, 1 + 0j, -big + 1j, -1 + 0j])
+    c = np.stack([ref] + [aux] * 4)
+    ph, r = P.phase_words_fixed(c)
+    z = P.cordic_angle(c.real, c.imag)
+    assert F.rhe_shift(z[0, :1], F.PHASE_GUARD)[0] == 2 ** 15  # the CORDIC lands past +pi ...
+    assert r.tolist() == [-32768, -32768, -32768, 0, 0]  # ... and the word wraps
+    assert ph[0].tolist() == [-32768] * 5  # aux - ref = -pi, +pi (rounds to +2^15), ...
+    fr, fp = P.ref_phase_float(c), P.phases_float(c)
+    assert fr.max() < 2 ** 15 and fp.max() < 2 ** 15 and fr[2] == -2 ** 15 and fp[0, 4] == -2 ** 15
 
 
 def test_gate_tap_is_the_range_profile():
@@ -214,6 +239,15 @@ def test_fabric_model_products_and_float_agreement():
     got = a.phases[:, 2, 30] * a.phase_lsb_rad
     assert np.allclose(np.angle(np.exp(1j * (got - want))), 0, atol=0.02)
     assert np.argmax(a.power[:, 30]) == 2
+    # the ref channel's own phase: int16 words, the float chain's within a few LSB at the target
+    assert a.ref_phase.shape == (nd, k) and a.ref_phase.dtype == np.int16
+    assert b.ref_phase.shape == (nd, k)
+    d = (a.ref_phase[2, 30] - b.ref_phase[2, 30] + 2 ** 15) % 2 ** 16 - 2 ** 15
+    assert abs(d) < 20, d
+    # and aux = ref + difference gives each channel's own phase
+    own = np.angle(a.cube[1:, 2, 30]) / a.phase_lsb_rad
+    e = (a.ref_phase[2, 30] + a.phases[:, 2, 30].astype(float) - own + 2 ** 15) % 2 ** 16 - 2 ** 15
+    assert np.abs(e).max() < 2.0
 
 
 def test_bad_frames_are_named():

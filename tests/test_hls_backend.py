@@ -28,7 +28,7 @@ def test_hls_backend_identical_products():
     for f in range(2):
         raw = RawFrame(f, f * 100, S.quantise(x if f == 0 else x[:, ::-1].copy(), cfg.adc_bits))
         a, b = fab.process(raw), model.process(raw)
-        for name in ("cube", "power", "phases", "range_profiles"):
+        for name in ("cube", "power", "phases", "ref_phase", "range_profiles"):
             assert np.array_equal(getattr(a, name), getattr(b, name)), name
         assert (a.power_to_dbm_db, a.phase_lsb_rad, a.n_chirps) == (b.power_to_dbm_db, b.phase_lsb_rad, b.n_chirps)
         assert np.array_equal(fab.last_tap, P.range_gate_tap(b.range_profiles, 17))

@@ -76,14 +76,18 @@ def test_bad_widths_and_values():
 
 
 def test_decode_cells():
-    power, ph = 123456, [-3, 32767, -32768, 5]
+    power, ph = 123456, [-3, 32767, -32768, 5, -32768]
     cell = power
     for i, v in enumerate(ph):
         cell |= (v & 0xFFFF) << (32 + 16 * i)
     words = P.cells_to_words([cell, 0], 4)
     d = P.decode_cells(words)
     assert d["power"].tolist() == [power, 0]
-    assert [d[k][0] for k in ("phase_az1", "phase_az2", "phase_el1", "phase_el2")] == ph
+    assert [d[k][0] for k in ("phase_az1", "phase_az2", "phase_el1", "phase_el2", "phase_ref")] == ph
+    # the layout: non-overlapping fields from bit 0 up, the rest of the 128-bit cell reserved
+    spans = sorted((lsb, lsb + w) for _, lsb, w, _ in P.CELL_LAYOUT)
+    assert spans[0][0] == 0 and all(a[1] == b[0] for a, b in zip(spans, spans[1:]))
+    assert P.CELL_RESERVED_LSB == spans[-1][1] == 112 < P.CELL_BITS == 128
 
 
 def test_model_closes_short_and_long_frames():

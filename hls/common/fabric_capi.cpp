@@ -80,8 +80,9 @@ int fab_doppler_fft(const int32_t *prof, int nd, int nb, int gate, int32_t *cube
     return int(ovf);
 }
 
-// cube: NCH x n x {re, im}; power: n binary32; phases: 4 x n int16.  Returns tlast_error.
-int fab_phase_extract(const int32_t *cube, int n, float *power, int16_t *phases) {
+// cube: NCH x n x {re, im}; power: n binary32; phases: 4 x n int16 (aux - ref); ref: n int16
+// (the ref channel's own phase).  Returns tlast_error.
+int fab_phase_extract(const int32_t *cube, int n, float *power, int16_t *phases, int16_t *ref) {
     const int NCH = pex::NCH;
     hls::stream<pex::cell_word_t> sin;
     hls::stream<pex::out_word_t> sout;
@@ -108,6 +109,7 @@ int fab_phase_extract(const int32_t *cube, int n, float *power, int16_t *phases)
         for (int a = 1; a < NCH; a++)
             phases[size_t(a - 1) * n + c] =
                 int16_t(pex::phase_t(o.data.range(32 + pex::PHASE_BITS * a - 1, 32 + pex::PHASE_BITS * (a - 1))).to_int());
+        ref[c] = int16_t(pex::phase_t(o.data.range(pex::REF_LSB + pex::PHASE_BITS - 1, pex::REF_LSB)).to_int());
     }
     return int(terr);
 }

@@ -110,6 +110,7 @@ constexpr int PKT_HDR_FRAMES_DROPPED = 2;  // header flag: frames dropped before
 constexpr int PKT_TRL_OVERFLOW = 1;  // trailer flag: cells dropped (buffer full)
 constexpr int PKT_TRL_SHORT = 2;  // trailer flag: frame ended early
 constexpr int PKT_TRL_LONG = 4;  // trailer flag: frame had no TLAST at its length
+constexpr int PKT_CELL_BITS = 128;  // product cell width: phase_extract m_axis = DMA beat
 
 }  // namespace radar
 

@@ -77,6 +77,7 @@ CELLS:
         const ap_uint<POWER_SHIFT> half = ap_uint<POWER_SHIFT>(1) << (POWER_SHIFT - 1);
         const power_acc_t q = q0 + ((r > half || (r == half && q0[0])) ? 1 : 0);
         out_word_t o;
+        o.data = 0;  // reserved bits [OUT_BITS-1 : REF_LSB+PHASE_BITS] are zero
         o.data.range(31, 0) = float_bits(float(q.to_uint64()));
         for (int a = 1; a < NCH; a++) {
 #pragma HLS UNROLL
@@ -84,6 +85,11 @@ CELLS:
             const phase_t p = phase_t(fdsp::rhe<GUARD>(d));  // wraps modulo 2^16: a turn
             o.data.range(32 + PHASE_BITS * a - 1, 32 + PHASE_BITS * (a - 1)) = ap_uint<PHASE_BITS>(p);
         }
+        // the ref channel's own angle, rounded and wrapped as the differences (one adder: its
+        // CORDIC runs anyway).  The host needs it to rebuild absolute channel phases for the
+        // zero-Doppler canceller (docs/board.md); -2^15 stands for +-pi, +2^15 wraps to it.
+        const phase_t pref = phase_t(fdsp::rhe<GUARD>(fdsp::acc_t(z[0])));
+        o.data.range(REF_LSB + PHASE_BITS - 1, REF_LSB) = ap_uint<PHASE_BITS>(pref);
         o.keep = -1;
         o.strb = -1;
         o.last = (c == n - 1);

@@ -1,5 +1,6 @@
-// Phase extraction: per range-Doppler cell the channel power sum (binary32) and the phases of
-// az1, az2, el1, el2 relative to ref by CORDIC; one cell (five channels) per clock, II = 1.
+// Phase extraction: per range-Doppler cell the channel power sum (binary32), the phases of
+// az1, az2, el1, el2 relative to ref and the ref channel's own phase, by CORDIC; one cell
+// (five channels) per clock, II = 1.  The output word is the DMA cell (PKT_CELL_BITS = 128).
 // Golden model: host/mlbiradar/fabric/phase_extract.py (bit-exact).  atan ROM:
 // phase_extract_tables.h (generated).
 #ifndef PHASE_EXTRACT_H
@@ -24,7 +25,14 @@ typedef ap_uint<2 * 32 + 4> power_acc_t;  // sum of 10 squares of 32-bit values 
 typedef ap_int<PHASE_BITS> phase_t;
 
 typedef axis_word<NCH * 2 * radar::DOP_OUT_BITS> cell_word_t;  // from doppler_fft
-typedef axis_word<32 + 4 * PHASE_BITS> out_word_t;  // {el2, el1, az2, az1, power(binary32)}
+
+// Output word = one DMA cell (packets.CELL_LAYOUT): [31:0] power (binary32), then 16-bit
+// phases az1, az2, el1, el2 (minus ref) at 32 + 16 (a - 1), the ref phase at REF_LSB, zero
+// above.  As wide as radar_ctrl's s_axis (CELL_WIDTH), so no width converter sits between.
+constexpr int OUT_BITS = radar::PKT_CELL_BITS;
+constexpr int REF_LSB = 32 + (NCH - 1) * PHASE_BITS;  // 96
+static_assert(REF_LSB + PHASE_BITS <= OUT_BITS, "power + 5 phases must fit the DMA cell");
+typedef axis_word<OUT_BITS> out_word_t;  // {0, ref, el2, el1, az2, az1, power(binary32)}
 
 }  // namespace pex
 

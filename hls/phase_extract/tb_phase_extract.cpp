@@ -1,8 +1,9 @@
 // C-simulation testbench of phase_extract.
 //   tb_phase_extract IN EXPECTED OUT
 // IN: "n_cells" then n_cells x 5 x (re im).  EXPECTED (golden model,
-// tests/test_hls_phase_extract.py): n_cells x (power_bits phase1..phase4), power as the
-// binary32 bit pattern.  Writes OUT likewise; exits non-zero on any mismatch.
+// tests/test_hls_phase_extract.py): n_cells x (power_bits phase1..phase4 ref_phase), power
+// as the binary32 bit pattern.  Writes OUT likewise; exits non-zero on any mismatch, and
+// when a reserved bit of the output word is set.
 #include <cstdio>
 #include <cstdlib>
 
@@ -46,6 +47,15 @@ int main(int argc, char **argv) {
             if (std::fscanf(fe, "%ld", &ep) != 1) { std::fprintf(stderr, "EXPECTED truncated\n"); return 2; }
             std::fprintf(fo, " %ld", p);
             if (p != ep) { if (errors < 10) std::fprintf(stderr, "cell %d ch %d: phase %ld expected %ld\n", c, a, p, ep); errors++; }
+        }
+        const long pr = phase_t(o.data.range(REF_LSB + PHASE_BITS - 1, REF_LSB)).to_long();
+        long epr;
+        if (std::fscanf(fe, "%ld", &epr) != 1) { std::fprintf(stderr, "EXPECTED truncated\n"); return 2; }
+        std::fprintf(fo, " %ld", pr);
+        if (pr != epr) { if (errors < 10) std::fprintf(stderr, "cell %d: ref phase %ld expected %ld\n", c, pr, epr); errors++; }
+        if (o.data.range(OUT_BITS - 1, REF_LSB + PHASE_BITS) != 0) {
+            if (errors < 10) std::fprintf(stderr, "cell %d: reserved bits set\n", c);
+            errors++;
         }
         std::fprintf(fo, "\n");
     }

@@ -28,7 +28,8 @@ else is reported, never hidden: :func:`parse_packet` returns the packet with its
 caller decides (the board's DMA reader counts incomplete frames as losses).
 
 The cell word itself is the phase-extraction kernel's business; :data:`CELL_LAYOUT` is the
-layout this package decodes by default (see :func:`decode_cells`).
+layout this package decodes by default (see :func:`decode_cells`), and :data:`CELL_BITS` its
+width (the kernel's m_axis width, exported to radar_params.h as PKT_CELL_BITS).
 """
 from __future__ import annotations
 
@@ -61,17 +62,24 @@ TRL_LONG = 1 << 2  #: no TLAST on cell bins*chirps; the cells after it were drop
 HDR_FLAG_NAMES = {HDR_META_MISSING: "meta_missing", HDR_FRAMES_DROPPED: "frames_dropped"}
 TRL_FLAG_NAMES = {TRL_OVERFLOW: "overflow", TRL_SHORT: "short", TRL_LONG: "long"}
 
+#: Width of a product cell: hls/phase_extract's m_axis word, the packer's CELL_WIDTH and the
+#: DMA stream (one cell per 128-bit beat).
+CELL_BITS = 128
 #: Default decoding of a 128-bit cell word: (name, lsb, width, signed): hls/phase_extract's
 #: product word (power = the IEEE-754 binary32 bits of the channel power sum; phases in
-#: 2 pi / 2^16 LSBs; bits [127:96] zero).  Only decode_cells uses it: the packer does not
-#: look inside cells.
+#: 2 pi / 2^16 LSBs, int16 in [-2^15, 2^15): az1..el2 relative to ref, then the ref channel's
+#: own phase; bits [127:112] zero).  Only decode_cells uses it: the packer does not look
+#: inside cells.
 CELL_LAYOUT: Tuple[Tuple[str, int, int, bool], ...] = (
     ("power", 0, 32, False),
     ("phase_az1", 32, 16, True),
     ("phase_az2", 48, 16, True),
     ("phase_el1", 64, 16, True),
     ("phase_el2", 80, 16, True),
+    ("phase_ref", 96, 16, True),
 )
+#: bits [CELL_BITS-1:CELL_RESERVED_LSB] of a cell, above the last field: reserved, zero
+CELL_RESERVED_LSB = max(lsb + width for _, lsb, width, _ in CELL_LAYOUT)
 
 _SRC = "DMA packet"
 
@@ -272,4 +280,5 @@ def param_constants(cfg=None):
         Constant("PKT_TRL_OVERFLOW", TRL_OVERFLOW, "trailer flag: cells dropped (buffer full)", g),
         Constant("PKT_TRL_SHORT", TRL_SHORT, "trailer flag: frame ended early", g),
         Constant("PKT_TRL_LONG", TRL_LONG, "trailer flag: frame had no TLAST at its length", g),
+        Constant("PKT_CELL_BITS", CELL_BITS, "product cell width: phase_extract m_axis = DMA beat", g),
     ]

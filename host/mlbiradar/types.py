@@ -57,6 +57,11 @@ class FrameProducts:
     #: slow-time signal of every gate (the range-gate tap for micro-Doppler); optional
     range_profiles: Optional[np.ndarray] = None
     fabric: str = ""  #: which implementation produced it: "fixed", "float", "hls", "board"
+    #: the ref channel's own phase, (n_chirps, n_range_bins), in LSBs of phase_lsb_rad (int16
+    #: words in [-2^15, 2^15) from the fixed-point fabrics and the board's DMA cells); None
+    #: when not computed.  With ``phases`` it gives every channel's absolute phase, which the
+    #: board's receive path needs to rebuild a cube (``mlbiradar.board.dma``)
+    ref_phase: Optional[np.ndarray] = None
 
     def power_dbm(self) -> np.ndarray:
         n_ch = self.cube.shape[0]

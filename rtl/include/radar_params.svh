@@ -110,6 +110,7 @@ package radar_params_pkg;
   localparam int PKT_TRL_OVERFLOW = 1;  // trailer flag: cells dropped (buffer full)
   localparam int PKT_TRL_SHORT = 2;  // trailer flag: frame ended early
   localparam int PKT_TRL_LONG = 4;  // trailer flag: frame had no TLAST at its length
+  localparam int PKT_CELL_BITS = 128;  // product cell width: phase_extract m_axis = DMA beat
 
 endpackage
 

@@ -3,21 +3,26 @@
 The frame packer (``rtl/frame_packer.sv``, inside ``rtl/radar_ctrl.sv``) sends one packet
 per frame: a header, one cell per range–Doppler cell in the order the phase-extraction
 kernel emits them (range-major, as ``hls/doppler_fft`` leaves its corner turn: for each range
-bin, every Doppler bin), and a CRC-32 trailer (``mlbiradar.packets``).  A 128-bit cell holds
-``hls/phase_extract``'s 96-bit product word, zero-extended:
+bin, every Doppler bin), and a CRC-32 trailer (``mlbiradar.packets``).  A 128-bit cell is
+``hls/phase_extract``'s product word (``packets.CELL_LAYOUT``):
 
     bits [31:0]    channel power sum, IEEE-754 binary32 (docs/fabric.md)
-    bits [47:32]   phase az1 - ref    (signed, 2 pi / 2^16 per LSB)
+    bits [47:32]   phase az1 - ref    (int16, 2 pi / 2^16 per LSB, [-2^15, 2^15))
     bits [63:48]   phase az2 - ref
     bits [79:64]   phase el1 - ref
     bits [95:80]   phase el2 - ref
-    bits [127:96]  0
+    bits [111:96]  phase of ref itself (same format)
+    bits [127:112] 0
 
 The board does not send the per-channel complex cells (that would be 5 x 8 B per cell more
-on the DMA for no gain): the host rebuilds, for the angle estimator, a cube with the
-measured phases and equal channel amplitudes sqrt(power/5), which is all the phase
-differences need.  ``FrameReceiver`` checks every packet (CRC, length, flags) and the frame
-counter: a gap, an incomplete frame or a dropped cell is counted and reported, never hidden.
+on the DMA): the host rebuilds a cube with equal channel amplitudes sqrt(power/5) and the
+measured phases -- ref's own phase on channel 0, ref + difference on the others.  The phase
+differences are all the angle estimator needs; the absolute phase is what the host's
+zero-Doppler canceller needs, which subtracts complex cells (without it the clutter leaves
+residues beside zero Doppler, docs/board.md).  What the rebuilt cube cannot have is each
+channel's own amplitude.  ``FrameReceiver`` checks every packet (CRC, length, flags) and the
+frame counter: a gap, an incomplete frame or a dropped cell is counted and reported, never
+hidden.
 """
 from __future__ import annotations
 
@@ -28,10 +33,11 @@ import numpy as np
 
 from ..config import RadarConfig
 from ..errors import InputError
-from ..packets import Packet, parse_packet
+from ..packets import CELL_BITS, CELL_RESERVED_LSB, Packet, parse_packet
 from ..types import FrameProducts
 
-CELL_BITS = 128
+#: the two 16-bit halves of cell words 1..3: az1, az2 | el1, el2 | ref, 0 (CELL_LAYOUT)
+_N_PHASE_WORDS = 5
 
 
 def decode_products(pkt: Packet, cfg: RadarConfig) -> FrameProducts:
@@ -45,25 +51,41 @@ def decode_products(pkt: Packet, cfg: RadarConfig) -> FrameProducts:
     if pkt.cells.shape[1] * 32 != CELL_BITS:
         raise InputError("DMA packet", "data_width", f"cells must be {CELL_BITS} bits", pkt.cells.shape[1] * 32)
     c = np.ascontiguousarray(pkt.cells, dtype="<u4")
-    if np.any(c[:, 3]):
-        raise InputError("DMA packet", "cells", "bits [127:96] of a cell must be zero")
+    if np.any(c[:, 3] >> np.uint32(CELL_RESERVED_LSB - 96)):
+        raise InputError("DMA packet", "cells", f"bits [{CELL_BITS - 1}:{CELL_RESERVED_LSB}] of a cell "
+                         "must be zero (a cell layout this host does not know)")
     power = c[:, 0].view("<f4").astype(np.float64)
-    ph = np.empty((4, c.shape[0]), dtype=np.int64)
-    for i in range(4):
-        w = c[:, 1 + i // 2].astype(np.int64)
-        v = (w >> (16 * (i % 2))) & 0xFFFF
-        ph[i] = np.where(v >= 1 << 15, v - (1 << 16), v)
+    # the int16 phase words: word w = 1 + i // 2, half i % 2 (little-endian views do it at once)
+    ph = c[:, 1:4].view("<i2")[:, :_N_PHASE_WORDS].T.astype(np.int16)
     # range-major in the packet -> (Doppler, range) as FrameProducts holds it
     power = power.reshape(n_bins, n_chirps).T.copy()
-    phases = ph.reshape(4, n_bins, n_chirps).transpose(0, 2, 1).copy()
-    lsb = F.phase_lsb_rad()
-    amp = np.sqrt(power * 2.0 ** F.POWER_SHIFT / cfg.n_channels)
-    cube = np.empty((cfg.n_channels, n_chirps, n_bins), dtype=np.complex128)
-    cube[0] = amp
-    cube[1:] = amp[None] * np.exp(1j * phases * lsb)
+    phases = ph[:4].reshape(4, n_bins, n_chirps).transpose(0, 2, 1).copy()
+    ref = ph[4].reshape(n_bins, n_chirps).T.copy()
     return FrameProducts(frame_index=pkt.frame_index, first_chirp=pkt.first_chirp, n_chirps=n_chirps,
-                         cube=cube, power=power, power_to_dbm_db=power_to_dbm_db(cfg, n_chirps),
-                         phases=phases, phase_lsb_rad=lsb, range_profiles=None, fabric="board")
+                         cube=rebuild_cube(power, phases, ref, cfg.n_channels), power=power,
+                         power_to_dbm_db=power_to_dbm_db(cfg, n_chirps), phases=phases,
+                         phase_lsb_rad=F.phase_lsb_rad(), range_profiles=None, fabric="board",
+                         ref_phase=ref)
+
+
+def rebuild_cube(power: np.ndarray, phases: np.ndarray, ref_phase: Optional[np.ndarray],
+                 n_channels: int) -> np.ndarray:
+    """The cube the host works on from the cells' words: equal amplitudes sqrt(power/n_ch),
+    channel 0 at the ref phase, channel c at ref + (c - ref).  ``ref_phase`` None (a version-1
+    product recording, made before the cells carried it) puts channel 0 at phase 0, as the
+    board path did then: right phase differences, no absolute phase."""
+    from ..fabric import formats as F
+    lsb = F.phase_lsb_rad()
+    amp = np.sqrt(power * 2.0 ** F.POWER_SHIFT / n_channels)
+    cube = np.empty((n_channels,) + power.shape, dtype=np.complex128)
+    if ref_phase is None:
+        cube[0] = amp
+        cube[1:] = amp[None] * np.exp(1j * lsb * np.asarray(phases, dtype=np.float64))
+    else:
+        r = np.exp(1j * lsb * np.asarray(ref_phase, dtype=np.float64))
+        cube[0] = amp * r
+        cube[1:] = (amp * r)[None] * np.exp(1j * lsb * np.asarray(phases, dtype=np.float64))
+    return cube
 
 
 @dataclass
@@ -118,17 +140,27 @@ def encode_cells(products: FrameProducts) -> np.ndarray:
     it exercises the same packet path as the board, and by the tests)."""
     if products.phases is None:
         raise InputError("FrameProducts", "phases", "the fabric did not compute phases", None)
+    if products.ref_phase is None:
+        raise InputError("FrameProducts", "ref_phase", "the fabric did not compute the ref channel's "
+                         "phase (bits [111:96] of a cell)", None)
     power = np.asarray(products.power)
     p32 = power.astype(np.float32)
     if np.any(power < 0) or not np.array_equal(p32.astype(np.float64), power):
         raise InputError("FrameProducts", "power", "must be non-negative binary32 values (fabric format)")
     # (Doppler, range) -> range-major cell order, as phase_extract emits them
     p = np.ascontiguousarray(p32.T).reshape(-1).view("<u4")
-    ph = np.asarray(products.phases).transpose(0, 2, 1).reshape(4, -1).astype(np.int64) & 0xFFFF
+    words = np.concatenate([np.asarray(products.phases).transpose(0, 2, 1).reshape(4, -1),
+                            np.asarray(products.ref_phase).T.reshape(1, -1)])
+    w = words.astype(np.int64)
+    if w.min(initial=0) < -(1 << 15) or w.max(initial=0) >= 1 << 15 or not np.array_equal(w, words):
+        raise InputError("FrameProducts", "phases/ref_phase", "must be int16 words in [-2^15, 2^15) "
+                         "(fabric format)")
+    ph = w & 0xFFFF
     out = np.zeros((p.size, 4), dtype=np.uint32)
     out[:, 0] = p
     out[:, 1] = (ph[0] | (ph[1] << 16)).astype(np.uint32)
     out[:, 2] = (ph[2] | (ph[3] << 16)).astype(np.uint32)
+    out[:, 3] = ph[4].astype(np.uint32)  # [127:112] stay zero
     return out
 
 

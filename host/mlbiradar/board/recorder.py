@@ -529,7 +529,13 @@ def record_capture(frames: Iterable[RawFrame], cfg: RadarConfig, base_path: Any,
 # Recording products
 # ======================================================================================
 PRODUCTS_FORMAT = "mlbiradar-products"
-PRODUCTS_VERSION = 1
+#: 2: frames carry ``ref_phase`` (the ref channel's own phase, in the DMA cells since then),
+#: and a board frame's cube is rebuilt with it.  Version-1 recordings are still read: their
+#: board cubes are rebuilt as the board path built them then, with ref at phase 0.  A
+#: version-1 reader refuses a version-2 recording (its version check) rather than rebuild a
+#: board cube without the absolute phase the recording has.
+PRODUCTS_VERSION = 2
+PRODUCTS_VERSIONS_READ = (1, 2)
 HEADER_NAME = "header.json"
 INDEX_NAME = "index.json"  #: written on a clean close
 JOURNAL_NAME = "index.jsonl"  #: one line per frame, appended as frames are written
@@ -557,8 +563,8 @@ class ProductRecorder:
 
     * ``header.json``: format, version, the RadarConfig (``config``), free ``meta``;
     * ``frame_NNNNNNNN.npz`` per frame (NNNNNNNN = sequence number in the recording):
-      ``power``, ``phases`` (if any), ``cube`` (unless it is the board's, rebuilt from power
-      and phases), ``range_profiles`` (if any), and the scalars;
+      ``power``, ``phases`` and ``ref_phase`` (if any), ``cube`` (unless it is the board's,
+      rebuilt from power and phases), ``range_profiles`` (if any), and the scalars;
     * ``index.jsonl``: one JSON line per frame, appended after its .npz is in place;
     * ``index.json``: the whole index, written on ``close()``.
 
@@ -600,7 +606,11 @@ class ProductRecorder:
         arrays: Dict[str, np.ndarray] = {"power": np.asarray(p.power)}
         if p.phases is not None:
             arrays["phases"] = np.asarray(p.phases)
-        store_cube = self.store_cube if self.store_cube is not None else (p.fabric != "board" or p.phases is None)
+        if p.ref_phase is not None:
+            arrays["ref_phase"] = np.asarray(p.ref_phase)
+        # a board cube is rebuilt on reading (board_cube) from power, phases and ref phase
+        rebuildable = p.fabric == "board" and p.phases is not None and p.ref_phase is not None
+        store_cube = self.store_cube if self.store_cube is not None else not rebuildable
         if store_cube:
             arrays["cube"] = np.asarray(p.cube)
         if p.range_profiles is not None:
@@ -672,10 +682,13 @@ class ProductRecording:
                           n_chirps=int(sc["n_chirps"]), cube=a.get("cube"), power=a["power"],
                           power_to_dbm_db=float(sc["power_to_dbm_db"]), phases=phases,
                           phase_lsb_rad=float(sc["phase_lsb_rad"]), range_profiles=a.get("range_profiles"),
-                          fabric=str(sc["fabric"]))
+                          fabric=str(sc["fabric"]), ref_phase=a.get("ref_phase"))
         if p.cube is None:
             if phases is None:
                 raise InputError(f, "cube", "neither a cube nor phases to rebuild it from")
+            if p.ref_phase is None and self.header.get("version") != 1:
+                raise InputError(f, "ref_phase", "missing: a board frame's cube is rebuilt with the "
+                                 "ref channel's phase since products version 2")
             p.cube = board_cube(p, self.config())
         return p
 
@@ -685,16 +698,12 @@ class ProductRecording:
 
 
 def board_cube(p: FrameProducts, cfg: RadarConfig) -> np.ndarray:
-    """The cube the board's receive path builds from power and phases (dma.decode_products),
-    by sending these products through that same decoder, so the formula lives in one place."""
-    from ..packets import Packet
-    from .dma import decode_products, encode_cells
-    cells = encode_cells(p)
-    n_chirps, n_bins = np.asarray(p.power).shape
-    pkt = Packet(version=0, header_flags=0, frame_index=p.frame_index, first_chirp=p.first_chirp, timestamp=0,
-                 n_bins=n_bins, n_chirps=n_chirps, sequence=0, cells=cells, cells_sent=cells.shape[0],
-                 cells_dropped=0, trailer_flags=0, crc=0)
-    return decode_products(pkt, cfg).cube
+    """The cube the board's receive path builds from power, phases and the ref phase
+    (:func:`mlbiradar.board.dma.rebuild_cube`, which ``decode_products`` uses too, so the
+    formula lives in one place).  Without ``ref_phase`` (a version-1 recording) channel 0
+    sits at phase 0, as the board path built it then."""
+    from .dma import rebuild_cube
+    return rebuild_cube(np.asarray(p.power), p.phases, p.ref_phase, cfg.n_channels)
 
 
 def read_products(path: Any) -> ProductRecording:
@@ -705,8 +714,9 @@ def read_products(path: Any) -> ProductRecording:
     if not isinstance(header, dict) or header.get("format") != PRODUCTS_FORMAT:
         raise InputError(hp, "format", f"must be {PRODUCTS_FORMAT!r}",
                          value=header.get("format") if isinstance(header, dict) else header)
-    if header.get("version") != PRODUCTS_VERSION:
-        raise InputError(hp, "version", f"must be {PRODUCTS_VERSION}", value=header.get("version"))
+    if type(header.get("version")) is not int or header["version"] not in PRODUCTS_VERSIONS_READ:
+        raise InputError(hp, "version", f"must be one of {PRODUCTS_VERSIONS_READ} (this reader's; "
+                         f"it writes {PRODUCTS_VERSION})", value=header.get("version"))
     if not isinstance(header.get("config"), dict):
         raise InputError(hp, "config", "must be an object of RadarConfig fields", value=header.get("config"))
     ip, jp = path / INDEX_NAME, path / JOURNAL_NAME

@@ -28,7 +28,7 @@ def bench_fabric(cfg: RadarConfig, repeats: int = 3, hls: bool = False) -> Dict[
     """Seconds per frame (best of ``repeats``, one core) for a noise + tones frame of cfg."""
     from .doppler_fft import doppler_fft_fixed
     from .model import FabricModel
-    from .phase_extract import phases_fixed, power_fixed
+    from .phase_extract import phase_words_fixed, power_fixed
     from .range_fft import range_fft_fixed
     from .reference import FloatFabric
 
@@ -45,7 +45,7 @@ def bench_fabric(cfg: RadarConfig, repeats: int = 3, hls: bool = False) -> Dict[
         "range_fft_s": _best(lambda: range_fft_fixed(x, cfg.n_range_bins), repeats),
         "doppler_fft_s": _best(lambda: doppler_fft_fixed(rp), repeats),
         "power_s": _best(lambda: power_fixed(cube), repeats),
-        "phases_s": _best(lambda: phases_fixed(cube), repeats),
+        "phases_s": _best(lambda: phase_words_fixed(cube), repeats),  # 4 differences + ref
         "float_s": _best(lambda: FloatFabric(cfg).process(raw), repeats),
         "frame_period_s": cfg.frame_s,
         "samples": float(x.size),

@@ -77,15 +77,17 @@ def run_doppler_fft(frames, gate: int, work: Path):
 
 
 def run_phase_extract(cells: np.ndarray, work: Path):
-    """cells: (5, n) integer-valued complex.  Returns (rc, log, (power bits, phases))."""
+    """cells: (5, n) integer-valued complex.  Returns (rc, log, (power bits, phases (4, n),
+    ref phase (n,))) -- the golden model's words, which the testbench compared."""
     work.mkdir(parents=True, exist_ok=True)
     n = cells.shape[1]
     pw = P.power_fixed(cells).astype(np.float32).view(np.uint32).astype(np.int64)
-    ph = P.phases_fixed(cells).astype(np.int64)
+    ph, ref = P.phase_words_fixed(cells)
+    ph, ref = ph.astype(np.int64), ref.astype(np.int64)
     a = cells.T
     with open(work / "in.txt", "w") as f:
         f.write(f"{n}\n")
         np.savetxt(f, np.stack([a.real, a.imag], 2).reshape(n, -1), fmt="%d")
-    np.savetxt(work / "expected.txt", np.column_stack([pw, ph.T]), fmt="%d")
+    np.savetxt(work / "expected.txt", np.column_stack([pw, ph.T, ref]), fmt="%d")
     rc, log = _run(build_tb("phase_extract"), work)
-    return rc, log, (pw, ph)
+    return rc, log, (pw, ph, ref)

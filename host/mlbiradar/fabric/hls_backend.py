@@ -56,8 +56,9 @@ def _load(cfg: RadarConfig):
         lib.fab_range_fft.restype = ctypes.c_int
         lib.fab_doppler_fft.argtypes = [i32p, ctypes.c_int, ctypes.c_int, ctypes.c_int, i32p, i32p]
         lib.fab_doppler_fft.restype = ctypes.c_int
+        i16p = np.ctypeslib.ndpointer(np.int16, flags="C_CONTIGUOUS")
         lib.fab_phase_extract.argtypes = [i32p, ctypes.c_int, np.ctypeslib.ndpointer(np.float32, flags="C_CONTIGUOUS"),
-                                          np.ctypeslib.ndpointer(np.int16, flags="C_CONTIGUOUS")]
+                                          i16p, i16p]
         lib.fab_phase_extract.restype = ctypes.c_int
         _LIBS[path] = lib
     return lib
@@ -115,10 +116,11 @@ class HlsFabric:
         self.last_tap = _from_pairs(tap_p)
         power = np.empty(nd * k, dtype=np.float32)
         phases = np.empty((n_ch - 1, nd * k), dtype=np.int16)
+        ref = np.empty(nd * k, dtype=np.int16)
         self.tlast_error |= bool(self.lib.fab_phase_extract(
-            np.ascontiguousarray(cube_p.reshape(n_ch, nd * k, 2)), nd * k, power, phases))
+            np.ascontiguousarray(cube_p.reshape(n_ch, nd * k, 2)), nd * k, power, phases, ref))
         return FrameProducts(
             frame_index=raw.frame_index, first_chirp=raw.first_chirp, n_chirps=nd, cube=cube,
             power=power.astype(np.float64).reshape(nd, k), power_to_dbm_db=power_to_dbm_db(self.cfg, nd),
             phases=phases.reshape(n_ch - 1, nd, k), phase_lsb_rad=F.phase_lsb_rad(), range_profiles=rp,
-            fabric=self.name)
+            fabric=self.name, ref_phase=ref.reshape(nd, k))

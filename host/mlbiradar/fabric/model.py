@@ -21,7 +21,7 @@ from ..errors import InputError
 from ..types import FrameProducts, RawFrame
 from . import formats as F
 from .doppler_fft import doppler_fft_fixed
-from .phase_extract import phases_fixed, power_fixed
+from .phase_extract import phase_words_fixed, power_fixed
 from .range_fft import range_fft_fixed
 
 
@@ -92,11 +92,12 @@ class FabricModel:
         cube, ovf = doppler_fft_fixed(rp)
         self.overflow |= ovf
         self.frames += 1
+        phases, ref = phase_words_fixed(cube)
         return FrameProducts(
             frame_index=raw.frame_index, first_chirp=raw.first_chirp, n_chirps=s.shape[1],
             cube=cube, power=power_fixed(cube), power_to_dbm_db=power_to_dbm_db(self.cfg, s.shape[1]),
-            phases=phases_fixed(cube), phase_lsb_rad=F.phase_lsb_rad(), range_profiles=rp,
-            fabric=self.name)
+            phases=phases, phase_lsb_rad=F.phase_lsb_rad(), range_profiles=rp,
+            fabric=self.name, ref_phase=ref)
 
 
 def make_fabric(cfg: RadarConfig, fabric: str = "fixed"):

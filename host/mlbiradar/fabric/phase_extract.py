@@ -15,10 +15,16 @@ Per range-Doppler cell (``hls/phase_extract``, one cell of all five channels per
      2^-(PHASE_BITS + PHASE_GUARD) = 2^-22 turn units from a rounded atan(2^-i) ROM.
   The aux-minus-ref angle is rounded half-even once to PHASE_BITS = 16 bits, LSB = 2 pi/2^16
   = 95.9 urad, as a 16-bit two's-complement word: [-2^15, 2^15), i.e. [-pi, pi) -- the one
-  value -32768 stands for +-pi (docs/interfaces.md's (-pi, pi] differs only at that point).
-  Error bound (aux - ref): final rounding 0.5 LSB + two channels x (ROM rounding 18 x 0.5 x
-  2^-6 LSB + CORDIC residual atan(2^-17) = 0.08 LSB + shift truncation ~0.01 LSB) < 0.95 LSB
-  = 91 urad.  The test measures it.
+  value -32768 stands for +-pi, and +2^15 is never emitted (it wraps to -2^15, as the
+  kernel's ap_int<16> does).  Error bound (aux - ref): final rounding 0.5 LSB + two channels
+  x (ROM rounding 18 x 0.5 x 2^-6 = 0.14 LSB + CORDIC residual atan(2^-17) = 0.08 LSB +
+  shift truncation ~0.01 LSB) = 0.96 LSB = 92 urad.  The test measures it (max 0.70 LSB).
+* reference phase: the ref channel's own CORDIC angle, rounded and wrapped the same way (one
+  half-even rounding from 2^-22 to 2^-16 turn, then modulo 2^16 into [-2^15, 2^15)).  Near
+  -pi the CORDIC's angle may land a little past +pi (its residual), so the wrap matters: it
+  reads -2^15 there as the differences do.  Error bound: 0.5 + 0.14 + 0.08 + ~0.01 = 0.73
+  LSB.  The board's DMA cell carries it (bits [111:96]) so the host can rebuild a cube with
+  the channels' absolute phases, which its zero-Doppler canceller needs (docs/board.md).
 * range-gate tap: the range-FFT output of one gate for every chirp and channel (the
   slow-time signal micro-Doppler needs); ``hls/doppler_fft`` streams it out of its corner
   turn memory, so the model is a selection, bit for bit the range profile values.
@@ -81,12 +87,27 @@ def wrap_phase(p: np.ndarray) -> np.ndarray:
     return ((p + half) & (full - 1)) - half
 
 
-def phases_fixed(cube: np.ndarray) -> np.ndarray:
-    """Phases of channels 1..4 relative to channel 0, int32 LSBs of 2 pi / 2^PHASE_BITS."""
+def phase_words_fixed(cube: np.ndarray):
+    """(phases, ref_phase) as the kernel emits them, from one CORDIC pass over the channels.
+
+    phases: channels 1..4 relative to channel 0, shape (4, ...); ref_phase: channel 0's own
+    angle, shape (...); both int16 LSBs of 2 pi / 2^PHASE_BITS in [-2^15, 2^15)."""
     z = cordic_angle(np.real(cube), np.imag(cube))
     d = z[1:] - z[0:1]
-    p = F.rhe_shift(d, F.PHASE_GUARD)
-    return wrap_phase(p).astype(np.int16)
+    ph = wrap_phase(F.rhe_shift(d, F.PHASE_GUARD)).astype(np.int16)
+    ref = wrap_phase(F.rhe_shift(z[0], F.PHASE_GUARD)).astype(np.int16)
+    return ph, ref
+
+
+def phases_fixed(cube: np.ndarray) -> np.ndarray:
+    """Phases of channels 1..4 relative to channel 0, int16 LSBs of 2 pi / 2^PHASE_BITS."""
+    return phase_words_fixed(cube)[0]
+
+
+def ref_phase_fixed(cube: np.ndarray) -> np.ndarray:
+    """Channel 0's own CORDIC phase, int16 LSBs of 2 pi / 2^PHASE_BITS in [-2^15, 2^15)."""
+    z = cordic_angle(np.real(cube[0]), np.imag(cube[0]))
+    return wrap_phase(F.rhe_shift(z, F.PHASE_GUARD)).astype(np.int16)
 
 
 def power_float(cube: np.ndarray) -> np.ndarray:
@@ -94,10 +115,22 @@ def power_float(cube: np.ndarray) -> np.ndarray:
     return (np.abs(cube) ** 2).sum(axis=0) * 2.0 ** -F.POWER_SHIFT
 
 
+def _wrap_float_lsb(a: np.ndarray) -> np.ndarray:
+    """Angles in LSBs wrapped to the int16 words' interval [-2^15, 2^15) (np.angle's +pi
+    would read +2^15, a word the fixed-point fabric never emits: -2^15 is +-pi)."""
+    half = float(1 << (F.PHASE_BITS - 1))
+    return np.where(a >= half, a - 2 * half, a)
+
+
 def phases_float(cube: np.ndarray) -> np.ndarray:
-    """Ideal relative phases in LSBs (float, wrapped to (-pi, pi])."""
+    """Ideal relative phases in LSBs (float, wrapped to [-pi, pi) as the int16 words)."""
     d = np.angle(cube[1:] * np.conj(cube[0:1]))
-    return d / F.phase_lsb_rad()
+    return _wrap_float_lsb(d / F.phase_lsb_rad())
+
+
+def ref_phase_float(cube: np.ndarray) -> np.ndarray:
+    """Ideal phase of channel 0 in LSBs (float, wrapped to [-pi, pi))."""
+    return _wrap_float_lsb(np.angle(cube[0]) / F.phase_lsb_rad())
 
 
 def range_gate_tap(range_profiles: np.ndarray, gate: int) -> np.ndarray:

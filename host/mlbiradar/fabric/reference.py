@@ -14,7 +14,7 @@ from ..types import FrameProducts, RawFrame
 from . import formats as F
 from .doppler_fft import doppler_fft_float
 from .model import check_frame, power_to_dbm_db
-from .phase_extract import phases_float, power_float
+from .phase_extract import phases_float, power_float, ref_phase_float
 from .range_fft import range_fft_float
 
 
@@ -36,4 +36,4 @@ class FloatFabric:
             frame_index=raw.frame_index, first_chirp=raw.first_chirp, n_chirps=s.shape[1],
             cube=cube, power=power_float(cube), power_to_dbm_db=power_to_dbm_db(self.cfg, s.shape[1]),
             phases=phases_float(cube), phase_lsb_rad=F.phase_lsb_rad(), range_profiles=rp,
-            fabric=self.name)
+            fabric=self.name, ref_phase=ref_phase_float(cube))
