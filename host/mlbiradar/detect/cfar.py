@@ -36,15 +36,15 @@ smaller N (CA).  Cells flagged invalid (the cancelled zero-Doppler row, the leak
 minimum range) neither are tested nor train.  OS at the range edges counts missing cells as
 +inf, which makes it conservative there (lower Pfa).
 
-Everything is vectorised: CA uses a 2-D summed-area table, O(cells), independent of the
-window size; OS uses scipy.ndimage.rank_filter (slower; not the default).
+Everything is vectorised: CA uses separable sliding box sums (Doppler, then range) built
+by doubling, O(cells x log window), in work arrays kept from frame to frame; OS uses scipy.ndimage.rank_filter (slower; not the default).
 """
 from __future__ import annotations
 
 import functools
 import math
 from dataclasses import dataclass
-from typing import Optional, Tuple
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 from scipy import integrate, optimize, special
@@ -134,31 +134,90 @@ class Footprint:
         return float((rd[ddiff] * rrr[rdiff]).sum() / len(dd))
 
 
-def _box_sum(padded_cumsum: np.ndarray, nd: int, nr: int, hd: int, hr: int, od: int, orr: int) -> np.ndarray:
-    """Sum over a (2hd+1) x (2hr+1) box centred on every cell of the (nd, nr) map, from the
-    summed-area table of the map padded by (od, orr) on each side (hd <= od, hr <= orr)."""
-    S = padded_cumsum
-    d0 = od - hd
-    r0 = orr - hr
-    d1 = d0 + 2 * hd + 1
-    r1 = r0 + 2 * hr + 1
-    return (S[d1:d1 + nd, r1:r1 + nr] - S[d0:d0 + nd, r1:r1 + nr]
-            - S[d1:d1 + nd, r0:r0 + nr] + S[d0:d0 + nd, r0:r0 + nr])
+def _sliding_sums(x: np.ndarray, widths: Sequence[Tuple[int, int]], step: int, n_out: int,
+                  outs: Sequence[np.ndarray], scratch: Sequence[np.ndarray]) -> None:
+    """Sliding sums along a flat array: outs[k][j] = sum_{i < w} x[o + j + i * step] for
+    (o, w) = widths[k], j < n_out.  step 1 sums along a row of a C-ordered map, step = row
+    length sums down its columns; in either case every operation is one contiguous vector
+    add over the whole map (2-D views with shifted columns cost numpy a loop per row).
+
+    By doubling: the partial sums of 1, 2, 4, ... consecutive elements come from shifted
+    adds, shared by all widths, and those whose bit is set in w are added into the output:
+    about 2 log2(w) vector adds.  (A summed-area table needs fewer adds, but numpy's
+    cumulative sum runs element by element, several times slower than a vector add here;
+    and differences of large running totals round worse.)  ``scratch``: work arrays at
+    least as long as x, one per doubling, so a frame allocates nothing."""
+    wmax = max(w for _, w in widths)
+    parts = [x]  # parts[k][j] = sum of 2^k consecutive elements from j (stride step)
+    width = 1
+    while 2 * width <= wmax:
+        prev = parts[-1]
+        m = len(prev) - width * step
+        dst = scratch[len(parts) - 1][:m]
+        np.add(prev[:m], prev[width * step:width * step + m], out=dst)
+        parts.append(dst)
+        width *= 2
+    for (o, w), out in zip(widths, outs):
+        first = True
+        for k in range(len(parts) - 1, -1, -1):  # largest blocks first: the same sums in any order
+            if w >> k & 1:
+                piece = parts[k][o:o + n_out]
+                if first:
+                    np.copyto(out[:n_out], piece)
+                    first = False
+                else:
+                    np.add(out[:n_out], piece, out=out[:n_out])
+                o += (1 << k) * step
 
 
-def _sat(x: np.ndarray, od: int, orr: int) -> np.ndarray:
-    """Summed-area table of x padded circularly in Doppler and with zeros in range."""
-    nd, nr = x.shape
-    S = np.zeros((nd + 2 * od + 1, nr + 2 * orr + 1))
-    body = S[1:, 1 + orr:1 + orr + nr]  # the padded map, written in place (no np.pad)
-    if od:
-        body[:od] = x[-od:]
-        body[od + nd:] = x[:od]
-    body[od:od + nd] = x
-    inner = S[1:, 1:]
-    np.cumsum(inner, axis=0, out=inner)
-    np.cumsum(inner, axis=1, out=inner)
-    return S
+class _TrainSum:
+    """Per cell of an (n_doppler, n_range) map: the sum over the CFAR footprint's training
+    cells (the outer box minus the guard box), Doppler circular (an FFT axis), zeros beyond
+    the range ends.  Separable box sums, Doppler first, then range, on the map padded to
+    rows of n_range + 2 orr, every step a contiguous vector operation on the flat array.
+
+    The work arrays are kept from call to call: a map is a few hundred kB, and fresh
+    memory of that size costs page faults every frame (measured here: in this VM they took
+    longer than the arithmetic)."""
+
+    def __init__(self, shape: Tuple[int, int], outer: Tuple[int, int], guard: Tuple[int, int]):
+        (od, orr), (gd, gr), (nd, nr) = outer, guard, shape
+        if od > nd:
+            raise ValueError(f"CFAR footprint ({2 * od + 1} Doppler cells) is wider than the map ({nd})")
+        self.shape, self.outer, self.guard = shape, outer, guard
+        W = self.W = nr + 2 * orr
+        self.xp = np.zeros((nd + 2 * od, W))  # padded map; the pad columns stay 0
+        n = self.xp.size
+        self.scratch = [np.empty(n) for _ in range(max(2 * od + 1, 2 * orr + 1).bit_length())]
+        self.d_outer, self.d_guard = np.empty(nd * W), np.empty(nd * W)
+        self.r_outer, self.r_guard = np.empty(nd * W), np.empty(nd * W)
+        self.tot = np.empty((nd, nr))
+
+    def __call__(self, x: np.ndarray, weight: Optional[np.ndarray] = None) -> np.ndarray:
+        """Training sums of x (times weight, cell by cell, when given).  The result is a
+        work array: valid until the next call."""
+        (od, orr), (gd, gr), (nd, nr) = self.outer, self.guard, self.shape
+        W, xp = self.W, self.xp
+        body = xp[:, orr:orr + nr]
+        if weight is None:
+            np.copyto(body[od:od + nd], x)
+        else:
+            np.multiply(x, weight, out=body[od:od + nd])
+        if od:
+            body[:od] = body[nd:nd + od]
+            body[od + nd:] = body[od:2 * od]
+        flat = xp.reshape(-1)
+        # Doppler: rows d .. d + 2 od of the padded map (outer), d + od - gd .. (guard)
+        _sliding_sums(flat, [(0, 2 * od + 1), ((od - gd) * W, 2 * gd + 1)], W, nd * W,
+                      [self.d_outer, self.d_guard], self.scratch)
+        # range: columns r .. r + 2 orr of the padded row (outer), r + orr - gr .. (guard);
+        # an output near a row's end mixes in the next row, but only columns < nr are kept
+        n = nd * W - 2 * orr
+        _sliding_sums(self.d_outer, [(0, 2 * orr + 1)], 1, n, [self.r_outer], self.scratch)
+        _sliding_sums(self.d_guard, [(orr - gr, 2 * gr + 1)], 1, n, [self.r_guard], self.scratch)
+        a = self.r_outer.reshape(nd, W)[:, :nr]
+        b = self.r_guard.reshape(nd, W)[:, :nr]
+        return np.subtract(a, b, out=self.tot)
 
 
 class CFAR2D:
@@ -185,15 +244,12 @@ class CFAR2D:
             k_eff = max(1, int(round(os_rank * m_eff)))
             self.os_beta = os_beta(round(m_eff, 3), k_eff, self.pfa, n_channels)
         self._mask_key = None
+        self._ts: Optional[_TrainSum] = None
 
     def _counts(self, valid: np.ndarray) -> np.ndarray:
         key = (valid.shape, valid.tobytes())
         if self._mask_key != key:
-            od, orr = self.fp.outer
-            gd, gr = self.fp.guard
-            nd, nr = valid.shape
-            S = _sat(valid.astype(float), od, orr)
-            cnt = _box_sum(S, nd, nr, od, orr, od, orr) - _box_sum(S, nd, nr, gd, gr, od, orr)
+            cnt = self._train_sum(valid.shape)(valid.astype(float))
             self._counts_cache = np.rint(cnt).astype(int)
             c = self._counts_cache
             safe = np.maximum(c, 1)
@@ -205,21 +261,30 @@ class CFAR2D:
             self._mask_key = key
         return self._counts_cache
 
+    def _train_sum(self, shape: Tuple[int, int]) -> _TrainSum:
+        ts = self._ts
+        if ts is None or ts.shape != tuple(shape):
+            ts = self._ts = _TrainSum(tuple(shape), self.fp.outer, self.fp.guard)
+            self._out = {"thr": np.empty(shape), "noise": np.empty(shape), "det": np.empty(shape, bool)}
+        return ts
+
     def run(self, power: np.ndarray, valid: np.ndarray):
         """Returns (detections mask, noise estimate per cell, threshold per cell).  The noise
-        estimate is the training mean (CA) or the ordered statistic scaled to a mean (OS)."""
+        estimate is the training mean (CA) or the ordered statistic scaled to a mean (OS).
+        CA returns work arrays of this CFAR, overwritten by the next run (copy to keep)."""
         nd, nr = power.shape
         od, orr = self.fp.outer
         gd, gr = self.fp.guard
         if self.kind == "ca":
             self._counts(valid)  # (re)builds the cached per-cell factors for this mask
-            S = _sat(power * self._validf, od, orr)
-            tot = _box_sum(S, nd, nr, od, orr, od, orr) - _box_sum(S, nd, nr, gd, gr, od, orr)
+            tot = self._train_sum(power.shape)(power, self._validf)
+            out = self._out
             # alpha(N)/N per cell (0 where a cell is invalid or has no training cells: those
             # are masked out of the detections)
-            thr = tot * self._fac
-            det = (power > thr) & self._ok
-            return det, tot * self._inv_cnt, thr
+            thr = np.multiply(tot, self._fac, out=out["thr"])
+            det = np.greater(power, thr, out=out["det"])
+            det &= self._ok
+            return det, np.multiply(tot, self._inv_cnt, out=out["noise"]), thr
         # OS: invalid and out-of-range cells rank above everything (+inf)
         p = np.where(valid, power, np.inf)
         p = np.concatenate([p[-od:], p, p[:od]], axis=0)

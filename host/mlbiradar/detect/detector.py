@@ -62,7 +62,10 @@ class Detector:
         self.peak_loss_db = self.windows.peak_loss_db("doppler") + self.windows.peak_loss_db("range")
         self.min_range_bin = int(math.ceil(MIN_RANGE_M / cfg.range_bin_m))
         self._valid = None
-        self.last = {}  #: maps of the last frame (power, noise, threshold) for figures
+        self._power_buf: Optional[np.ndarray] = None
+        #: maps of the last frame (power, noise, threshold, det) for figures: work arrays,
+        #: overwritten by the next detect() (copy to keep)
+        self.last = {}
         self.truncated_frames = 0  #: frames with more than max_detections peaks
         self.dropped = 0  #: weakest peaks not reported because of max_detections
 
@@ -87,9 +90,14 @@ class Detector:
         ref_row = products.n_chirps // 2
         raw = (np.abs(products.cube[:, ref_row, :]) ** 2).sum()
         scale = float(power[ref_row].sum() / raw) if raw > 0 else 1.0
-        power = np.array(power, dtype=float, copy=True)
-        power[rows] = (canc.real ** 2 + canc.imag ** 2).sum(axis=0) * scale
-        return power, rows, canc
+        # into a map kept from frame to frame (fresh memory of this size costs page faults
+        # every frame); self.last["power"] is that map: valid until the next frame
+        buf = self._power_buf
+        if buf is None or buf.shape != power.shape:
+            buf = self._power_buf = np.empty(power.shape)
+        np.copyto(buf, power)
+        buf[rows] = (canc.real ** 2 + canc.imag ** 2).sum(axis=0) * scale
+        return buf, rows, canc
 
     def detect(self, products: FrameProducts) -> List[Detection]:
         cfg = self.cfg
