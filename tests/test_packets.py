@@ -112,3 +112,15 @@ def test_rtl_vectors_match_the_model(root, dw):
         cells = [int(c, 16) for c in f["cells"]]
         assert bytes.fromhex(pkt) == model.frame(cells, meta)
         P.parse_packet(bytes.fromhex(pkt), dw)
+
+
+def test_cell_width_is_one_number(root):
+    """The product cell's width: packets.CELL_BITS = the kernel's output word (radar_params.h's
+    PKT_CELL_BITS, generated from it) = radar_ctrl's CELL_WIDTH default (its s_axis, and the
+    stream to the DMA)."""
+    import re
+    assert f"constexpr int PKT_CELL_BITS = {P.CELL_BITS};" in (root / "hls" / "common" / "radar_params.h").read_text()
+    h = (root / "hls" / "phase_extract" / "phase_extract.h").read_text()
+    assert "OUT_BITS = radar::PKT_CELL_BITS" in h and "typedef axis_word<OUT_BITS> out_word_t" in h
+    rtl = (root / "rtl" / "radar_ctrl.sv").read_text()
+    assert int(re.search(r"parameter\s+int\s+CELL_WIDTH\s*=\s*(\d+)", rtl).group(1)) == P.CELL_BITS

@@ -128,9 +128,10 @@ class BoardBackend:
 
     def start(self) -> None:
         pynq = _require("pynq", "allocate")
+        from ..packets import CELL_BITS, HEADER_BYTES, TRAILER_BYTES
         from .dma import FrameReceiver
         cells = self.cfg.n_range_bins * self.cfg.chirps_per_frame
-        nbytes = 32 + cells * 16 + 16
+        nbytes = HEADER_BYTES + cells * CELL_BITS // 8 + TRAILER_BYTES  # one packet = one transfer
         self.buf = pynq.allocate(shape=(nbytes,), dtype="u1")
         self.receiver = FrameReceiver(self.cfg)
         ctrl = self.ol.radar_ctrl_0
