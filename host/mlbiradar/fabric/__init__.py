@@ -1,6 +1,6 @@
 """Bit-accurate golden models of the fabric DSP and their float references.
 
-    RawFrame --range_fft--> range profiles --doppler_fft--> cube --phase_extract--> power, phases
+    RawFrame --range_fft--> range profiles --doppler_fft--> cube --phase_extract--> power, phases, ref phase
 
 * :class:`FabricModel` (``fabric="fixed"``): the fixed-point models, bit for bit what the HLS
   kernels in ``hls/range_fft``, ``hls/doppler_fft``, ``hls/phase_extract`` compute.
