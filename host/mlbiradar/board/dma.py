@@ -73,19 +73,34 @@ def rebuild_cube(power: np.ndarray, phases: np.ndarray, ref_phase: Optional[np.n
     """The cube the host works on from the cells' words: equal amplitudes sqrt(power/n_ch),
     channel 0 at the ref phase, channel c at ref + (c - ref).  ``ref_phase`` None (a version-1
     product recording, made before the cells carried it) puts channel 0 at phase 0, as the
-    board path did then: right phase differences, no absolute phase."""
+    board path did then: right phase differences, no absolute phase.
+
+    Phases are 16-bit words, so ref + difference is added modulo 2^16 as integers and every
+    unit phasor comes from one 2^16-entry table (no exp per cell: this runs every frame on
+    the board's A53)."""
     from ..fabric import formats as F
-    lsb = F.phase_lsb_rad()
     amp = np.sqrt(power * 2.0 ** F.POWER_SHIFT / n_channels)
-    cube = np.empty((n_channels,) + power.shape, dtype=np.complex128)
-    if ref_phase is None:
-        cube[0] = amp
-        cube[1:] = amp[None] * np.exp(1j * lsb * np.asarray(phases, dtype=np.float64))
+    ph = np.asarray(phases).astype(np.int64)
+    if ref_phase is not None:
+        ref = np.asarray(ref_phase).astype(np.int64)
+        idx = np.concatenate([ref[None], ph + ref[None]]) & 0xFFFF
     else:
-        r = np.exp(1j * lsb * np.asarray(ref_phase, dtype=np.float64))
-        cube[0] = amp * r
-        cube[1:] = (amp * r)[None] * np.exp(1j * lsb * np.asarray(phases, dtype=np.float64))
+        idx = np.concatenate([np.zeros((1,) + ph.shape[1:], dtype=np.int64), ph]) & 0xFFFF
+    cube = _phasors()[idx]
+    cube *= amp[None]
     return cube
+
+
+_PHASORS: List[np.ndarray] = []
+
+
+def _phasors() -> np.ndarray:
+    """exp(j 2 pi k / 2^16) for the 16-bit words k = 0 .. 2^16 - 1 (k and k - 2^16 alike)."""
+    if not _PHASORS:
+        from ..fabric import formats as F
+        k = np.arange(1 << F.PHASE_BITS)
+        _PHASORS.append(np.exp(1j * F.phase_lsb_rad() * k))
+    return _PHASORS[0]
 
 
 @dataclass
@@ -178,3 +193,28 @@ def encode_packet(products: FrameProducts, timestamp: int = 0, sequence: int = 0
                       timestamp & 0xFFFFFFFF, timestamp >> 32, n_bins | (n_chirps << 16), sequence)
     body = hdr + cells.astype("<u4").tobytes() + struct.pack("<3I", cells.shape[0], 0, 0)
     return body + struct.pack("<I", zlib.crc32(body) & 0xFFFFFFFF)
+
+
+def bench(quick: bool = False) -> dict:
+    """Receive cost of the product packets: parse (CRC, checks) + decode (cube rebuilt) of one
+    frame, at 64 and 256 chirps of the default configuration (best of a few, one core)."""
+    import time
+    from ..packets import parse_packet as _parse
+    rows = {}
+    for n in ((64,) if quick else (64, 256)):
+        cfg = RadarConfig(chirps_per_frame=n)
+        b = cfg.n_range_bins
+        rng = np.random.default_rng(0)
+        p = FrameProducts(frame_index=0, first_chirp=0, n_chirps=n, cube=np.zeros(1),
+                          power=rng.random((n, b)).astype(np.float32).astype(np.float64), power_to_dbm_db=0.0,
+                          phases=rng.integers(-2 ** 15, 2 ** 15, (4, n, b)).astype(np.int16),
+                          ref_phase=rng.integers(-2 ** 15, 2 ** 15, (n, b)).astype(np.int16))
+        buf = encode_packet(p)
+        best = float("inf")
+        for _ in range(2 if quick else 5):
+            t0 = time.perf_counter()
+            decode_products(_parse(buf), cfg)
+            best = min(best, time.perf_counter() - t0)
+        rows[f"DMA product packet -> FrameProducts (parse + decode), {n}-chirp frame"] = (best * 1e3, "ms")
+        rows[f"DMA product receive share of a {n}-chirp frame"] = (best / cfg.frame_s * 100, "%")
+    return rows

@@ -771,5 +771,9 @@ def bench(quick: bool = False) -> dict:
     if n != n_frames:
         raise RuntimeError(f"bench: {n} of {n_frames} frames decoded: {list(rx.stats.events)[:3]}")
     label = f"raw-capture receiver, one {cfg.samples_per_chirp}-sample x {cfg.n_channels} window (DMA buffer -> frame)"
-    return {label: (dt / n_win * 1e6, "us per window"),
-            "raw-capture receiver share of a PRI": (dt / n_win / cfg.pri_s * 100, "%")}
+    out = {label: (dt / n_win * 1e6, "us per window"),
+           "raw-capture receiver share of a PRI": (dt / n_win / cfg.pri_s * 100, "%")}
+    # the product receive path, the other per-frame board cost (make bench lists this module)
+    from .dma import bench as dma_bench
+    out.update(dma_bench(quick))
+    return out
