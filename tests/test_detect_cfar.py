@@ -100,3 +100,48 @@ def test_ca_edges_use_fewer_cells_and_keep_pfa_bounded():
     assert c.alpha_table[cnt[32, 511]] > c.alpha_table[cnt[32, 256]]
     # Doppler wraps: row 63 trains on rows 0..5 (row 0 invalid) as well as rows 57..62
     assert cnt[63, 256] < cnt[32, 256] and cnt[63, 256] > 0.8 * cnt[32, 256]
+
+
+def test_ca_training_sums_against_direct_sums():
+    """The sliding-sum CA training sums equal the footprint summed cell by cell (Doppler
+    circular, nothing beyond the range ends), for odd footprints and map sizes."""
+    from mlbiradar.detect.cfar import _TrainSum
+    rng = np.random.default_rng(5)
+    for (nd, nr, outer, guard) in [(16, 40, (3, 5), (1, 0)), (8, 30, (0, 4), (0, 1)), (12, 9, (5, 2), (2, 1))]:
+        x = rng.exponential(size=(nd, nr)) * 1e6
+        fp = Footprint(guard=guard, train=(outer[0] - guard[0], outer[1] - guard[1]))
+        m = fp.mask()
+        want = np.zeros((nd, nr))
+        for d in range(nd):
+            for r in range(nr):
+                for i, j in zip(*np.nonzero(m)):
+                    rr = r + j - outer[1]
+                    if 0 <= rr < nr:
+                        want[d, r] += x[(d + i - outer[0]) % nd, rr]
+        ts = _TrainSum((nd, nr), outer, guard)
+        np.testing.assert_allclose(ts(x), want, rtol=1e-12)
+        ts(rng.exponential(size=(nd, nr)))  # the work arrays are reused: a second map ...
+        np.testing.assert_allclose(ts(x), want, rtol=1e-12)  # ... leaves nothing behind
+
+
+def test_hit_labels_match_ndimage():
+    """Union-find labelling of the CFAR hits numbers the 8-connected groups as
+    scipy.ndimage.label does, and group_peaks gives the same peaks either way."""
+    from scipy import ndimage
+    from mlbiradar.detect import cluster
+    rng = np.random.default_rng(6)
+    for trial in range(200):
+        nd, nr = rng.integers(1, 30), rng.integers(1, 50)
+        det = rng.random((nd, nr)) < rng.choice([0.02, 0.2, 0.6])
+        power = np.round(rng.exponential(size=(nd, nr)), 1)  # ties on purpose
+        flat = np.flatnonzero(det)
+        if len(flat):
+            hd, hr = np.divmod(flat, nr)
+            want = ndimage.label(det, structure=np.ones((3, 3), bool))[0][hd, hr]
+            np.testing.assert_array_equal(cluster._label_hits(hd, hr), want)
+        a = cluster.group_peaks(det, power)
+        old, cluster.LABEL_MAP_ABOVE = cluster.LABEL_MAP_ABOVE, -1  # force the ndimage path
+        try:
+            assert cluster.group_peaks(det, power) == a
+        finally:
+            cluster.LABEL_MAP_ABOVE = old

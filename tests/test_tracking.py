@@ -39,6 +39,58 @@ def test_jacobian_matches_finite_differences(mm):
         np.testing.assert_allclose(H, Hn, rtol=1e-5, atol=1e-9)
 
 
+def test_stacked_model_and_filters_match_one_at_a_time(mm, cfg):
+    """The tracker works on stacks (every hypothesis at once): the stacked measurement
+    model equals the one-state formulas, and the stacked prediction, gate and update of
+    many states give each state what it gets alone (no mixing of rows)."""
+    from mlbiradar.tracking.association import Hypothesiser, MeasurementBatch
+    rng = np.random.default_rng(2)
+    X = np.column_stack([rng.uniform(-300, 300, 7), rng.uniform(50, 900, 7), rng.uniform(-20, 150, 7),
+                         rng.uniform(-15, 15, (7, 3))])
+    z, H = mm.linearise_many(X)
+    for k in range(len(X)):
+        np.testing.assert_allclose(z[k], mm.function(X[k]), rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(H[k], mm.jacobian(X[k]), rtol=1e-12, atol=1e-15)
+    p = TrackerParams()
+    imm = IMMFilter([ConstantVelocity(q, p.q_vertical_scale) for q in p.q_models_m2s3],
+                    p.sojourn_s, p.mode_init, mm)
+    P0 = np.diag([25, 25, 25, 9, 9, 9.0])
+    states = [imm.initial(0.0, x, P0 * (1 + k)) for k, x in enumerate(X)]
+    preds = [imm.predict(s, cfg.frame_s) for s in states]
+    Xp, Pp, mup = imm.predict_many(np.stack([s.x for s in states]), np.stack([s.P for s in states]),
+                                   np.stack([s.mu for s in states]), cfg.frame_s)
+    for k, pr in enumerate(preds):
+        np.testing.assert_allclose(Xp[k], pr.x, rtol=1e-13)
+        np.testing.assert_allclose(Pp[k], pr.P, rtol=1e-12)
+    # detections near three of the states (one without angles), and one far from all
+    dets = [_det(cfg, *_zdeg(mm.function(X[k]) + [1.0, 0.001, -0.001, 0.3]), snr_db=20.0) for k in (0, 3, 5)]
+    dets[1].azimuth_deg = dets[1].elevation_deg = float("nan")
+    dets.append(_det(cfg, 1500.0, 0.0, 0.0, 5.0))
+    batch = MeasurementBatch.from_detections(mm, dets)
+    hyp = Hypothesiser(mm, p.gate_probability)
+    xm = np.stack([pr.combined()[0] for pr in preds])
+    Pm = np.stack([pr.combined()[1] for pr in preds])
+    flags = np.arange(len(X)) % 2 == 0
+    C, U = hyp.costs_many(xm, Pm, batch, flags, np.full(len(X), 2.0), ~flags)
+    assert (C < 1e9).sum() >= 3
+    for k in range(len(X)):
+        c, u = hyp.costs(xm[k], Pm[k], batch, bool(flags[k]), 2.0, bool(~flags[k]))
+        np.testing.assert_allclose(C[k], c, rtol=1e-12)
+        np.testing.assert_array_equal(U[k], u)
+    for k, mi in ((0, 0), (3, 1)):
+        one, ll = imm.update(preds[k], batch.meas[mi])
+        xs, Ps, mus, lls = imm.update_many(Xp[k:k + 1], Pp[k:k + 1], mup[k:k + 1], batch.z[mi:mi + 1],
+                                           batch.r[mi:mi + 1], np.flatnonzero(batch.mask[mi]))
+        np.testing.assert_allclose(xs[0], one.x, rtol=1e-12)
+        np.testing.assert_allclose(Ps[0], one.P, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(mus[0], one.mu, rtol=1e-12)
+        assert lls[0] == pytest.approx(ll, rel=1e-12)
+
+
+def _zdeg(z):
+    return z[0], math.degrees(z[1]), math.degrees(z[2]), z[3]
+
+
 def test_bistatic_range_and_inverse(mm, cfg):
     # the half path through the TX beside the array differs from |p| by about x_tx u_x / 2
     p = np.array([200.0, 400.0, 60.0])

@@ -16,6 +16,7 @@ tracks x detections cost matrix; non-gated pairs are never assigned.
 """
 from __future__ import annotations
 
+import math
 from typing import List, Sequence, Tuple
 
 import numpy as np
@@ -28,18 +29,61 @@ INFEASIBLE = 1e9  #: cost of a pair outside the gate
 
 
 class MeasurementBatch:
-    """The frame's measurements as arrays (one row per detection)."""
+    """The frame's measurements as arrays (one row per detection): z (n, 4), noise
+    variances r (n, 4) (R is diagonal), measured mask (n, 4), SNR (n,), and the
+    detection's position in the frame's list (n,).  ``meas[i]`` gives row i as a
+    :class:`Measurement` (made when first asked for: most rows never need one)."""
 
-    def __init__(self, meas: Sequence[Measurement]):
-        self.meas = list(meas)
-        n = len(self.meas)
-        self.z = np.array([m.z for m in self.meas]).reshape(n, NZ)
-        self.r = np.array([np.diag(m.R) for m in self.meas]).reshape(n, NZ)
-        self.mask = np.array([m.mask for m in self.meas], dtype=bool).reshape(n, NZ)
+    def __init__(self, meas: Sequence[Measurement] = (), *, z=None, r=None, mask=None,
+                 snr_db=None, index=None):
+        if z is None:
+            ms = list(meas)
+            n = len(ms)
+            z = np.array([m.z for m in ms], dtype=float).reshape(n, NZ)
+            r = np.array([np.diag(m.R) for m in ms], dtype=float).reshape(n, NZ)
+            mask = np.array([m.mask for m in ms], dtype=bool).reshape(n, NZ)
+            snr_db = np.array([m.snr_db for m in ms], dtype=float)
+            index = np.array([m.index for m in ms], dtype=int)
+        self.z, self.r, self.mask = z, r, mask
+        self.snr_db, self.index = snr_db, index
         self.code = self.mask @ (1 << np.arange(NZ))  #: measured-component pattern as an int
+        self.meas = _LazyMeasurements(self)
+
+    @classmethod
+    def from_detections(cls, mm: RadarMeasurementModel, detections: Sequence) -> "MeasurementBatch":
+        """The detections that have a range (a 3-D tracker can use nothing else)."""
+        rows = []
+        for i, d in enumerate(detections):
+            if not (math.isfinite(float(d.range_m)) and d.range_m > 0):
+                continue
+            rows.append((i, *mm.measurement_arrays(d)))
+        n = len(rows)
+        return cls(index=np.array([r[0] for r in rows], dtype=int),
+                   z=np.array([r[1] for r in rows], dtype=float).reshape(n, NZ),
+                   r=np.array([r[2] for r in rows], dtype=float).reshape(n, NZ),
+                   mask=np.array([r[3] for r in rows], dtype=bool).reshape(n, NZ),
+                   snr_db=np.array([r[4] for r in rows], dtype=float))
 
     def __len__(self) -> int:
-        return len(self.meas)
+        return len(self.z)
+
+
+class _LazyMeasurements:
+    def __init__(self, batch: MeasurementBatch):
+        self.b = batch
+        self._made: dict = {}
+
+    def __len__(self) -> int:
+        return len(self.b)
+
+    def __getitem__(self, i: int) -> Measurement:
+        i = int(i)
+        m = self._made.get(i)
+        if m is None:
+            b = self.b
+            m = self._made[i] = Measurement(z=b.z[i].copy(), R=np.diag(b.r[i]), mask=b.mask[i].copy(),
+                                            snr_db=float(b.snr_db[i]), index=int(b.index[i]))
+        return m
 
 
 class Hypothesiser:
@@ -62,58 +106,71 @@ class Hypothesiser:
         With ``doppler_fallback`` (confirmed tracks) it may still update range and angles,
         not the velocity, at the price of a gate; otherwise it is outside the gate.
         """
-        n = len(batch)
-        cost = np.full(n, INFEASIBLE)
-        use = np.zeros((n, NZ), dtype=bool)
-        if n == 0:
+        c, u = self.costs_many(x[None], P[None], batch, np.array([bool(allow_fallback)]),
+                               np.array([float(max_dv)]), np.array([bool(doppler_fallback)]))
+        return c[0], u[0]
+
+    def costs_many(self, X: np.ndarray, P: np.ndarray, batch: MeasurementBatch,
+                   allow_fallback: np.ndarray, max_dv: np.ndarray,
+                   doppler_fallback: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """``costs`` of K predictions at once (X (K, 6), P (K, 6, 6), the flags and
+        bounds (K,)): costs (K, n) and components (K, n, 4)."""
+        K, n = len(X), len(batch)
+        cost = np.full((K, n), INFEASIBLE)
+        use = np.zeros((K, n, NZ), dtype=bool)
+        if n == 0 or K == 0:
             return cost, use
-        zp = self.mm.function(x)
-        H = self.mm.jacobian(x)
-        HPH = H @ P @ H.T
-        Y1 = self.mm.residual(batch.z, zp[None, :])
-        mask = batch.mask.copy()
-        penalty = np.zeros(n)
-        dop_out = mask[:, I_RD] & (np.abs(Y1[:, I_RD]) > max_dv + 3 * np.sqrt(batch.r[:, I_RD]))
+        zp, H = self.mm.linearise_many(X)
+        HPH = H @ P @ H.swapaxes(1, 2)
+        Y1 = self.mm.residual(batch.z[None, :, :], zp[:, None, :])  # (K, n, 4)
+        mask = np.repeat(batch.mask[None], K, axis=0)
+        penalty = np.zeros((K, n))
+        dop_out = mask[:, :, I_RD] & (np.abs(Y1[:, :, I_RD])
+                                      > max_dv[:, None] + 3 * np.sqrt(batch.r[None, :, I_RD]))
         if dop_out.any():
             mask[dop_out, I_RD] = False
             penalty[dop_out] = self.gate[NZ]
             # without Doppler only a detection with both angles says where the target is
-            no_angles = ~(mask[:, I_AZ] & mask[:, I_EL])
-            mask[dop_out & (no_angles | (not doppler_fallback))] = False
+            no_angles = ~(mask[:, :, I_AZ] & mask[:, :, I_EL])
+            mask[dop_out & (no_angles | ~doppler_fallback[:, None])] = False
         # exact pre-gate on range (and Doppler): the squared Mahalanobis distance of any
         # set of components is at least that of each one alone, so a pair whose range
         # alone is beyond the widest gate can never pass; this leaves the full test to the
         # few detections near the track (clutter elsewhere costs two vector operations)
-        s_r = HPH[I_R, I_R] + batch.r[:, I_R]
-        s_d = HPH[I_RD, I_RD] + batch.r[:, I_RD]
+        s_r = HPH[:, None, I_R, I_R] + batch.r[None, :, I_R]
+        s_d = HPH[:, None, I_RD, I_RD] + batch.r[None, :, I_RD]
         g = self.gate[NZ]
-        near = (Y1[:, I_R] ** 2 <= g * s_r) & ((Y1[:, I_RD] ** 2 <= g * s_d) | ~mask[:, I_RD])
-        near &= mask[:, I_R]
-        rows_all = np.flatnonzero(near)
-        if len(rows_all) == 0:
+        near = (Y1[:, :, I_R] ** 2 <= g * s_r) & ((Y1[:, :, I_RD] ** 2 <= g * s_d) | ~mask[:, :, I_RD])
+        near &= mask[:, :, I_R]
+        ki, mi = np.nonzero(near)
+        if len(ki) == 0:
             return cost, use
-        S = HPH[None, :, :] + batch.r[rows_all, :, None] * np.eye(NZ)[None]  # (k, 4, 4)
-        Y = np.where(mask[rows_all], Y1[rows_all], 0.0)
+        S = HPH[ki] + batch.r[mi, :, None] * np.eye(NZ)[None]  # (k, 4, 4)
+        pm = mask[ki, mi]
+        Y = np.where(pm, Y1[ki, mi], 0.0)
         _, logdet = np.linalg.slogdet(S)
-        codes = (mask[rows_all] @ (1 << np.arange(NZ))).astype(int)
+        codes = pm @ (1 << np.arange(NZ))
+        pen = penalty[ki, mi]
+        af = allow_fallback[ki]
         for code in np.unique(codes):
             sel = np.flatnonzero(codes == code)
-            rows = rows_all[sel]
-            pat = mask[rows[0]]
+            pat = pm[sel[0]]
             idx = np.flatnonzero(pat)
             d2 = _mahalanobis(S[sel][:, idx][:, :, idx], Y[sel][:, idx])
             ok = d2 <= self.gate[len(idx)]
-            cost[rows[ok]] = d2[ok] + (NZ - len(idx)) + logdet[sel[ok]] + penalty[rows[ok]]
-            use[rows[ok]] = pat
-            if allow_fallback and pat[I_AZ] and pat[I_EL] and pat[I_RD] and not ok.all():
-                rest = sel[~ok]
-                ri = self.rd_idx
-                d2rd = _mahalanobis(S[rest][:, ri][:, :, ri], Y[rest][:, ri])
-                fb = d2rd <= self.gate[2]
-                cost[rows_all[rest[fb]]] = d2rd[fb] + self.gate[NZ] + logdet[rest[fb]]
-                u = np.zeros(NZ, dtype=bool)
-                u[ri] = True
-                use[rows_all[rest[fb]]] = u
+            good = sel[ok]
+            cost[ki[good], mi[good]] = d2[ok] + (NZ - len(idx)) + logdet[good] + pen[good]
+            use[ki[good], mi[good]] = pat
+            if pat[I_AZ] and pat[I_EL] and pat[I_RD]:
+                rest = sel[~ok & af[sel]]
+                if len(rest):
+                    ri = self.rd_idx
+                    d2rd = _mahalanobis(S[rest][:, ri][:, :, ri], Y[rest][:, ri])
+                    fb = rest[d2rd <= self.gate[2]]
+                    cost[ki[fb], mi[fb]] = d2rd[d2rd <= self.gate[2]] + self.gate[NZ] + logdet[fb]
+                    u = np.zeros(NZ, dtype=bool)
+                    u[ri] = True
+                    use[ki[fb], mi[fb]] = u
         return cost, use
 
     def rd_distance(self, x: np.ndarray, P: np.ndarray, m: Measurement, widen: np.ndarray) -> float:

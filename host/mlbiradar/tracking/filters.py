@@ -9,7 +9,7 @@ sigma-point evaluations for no measurable gain (docs/tracking.md).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -21,27 +21,46 @@ _LOG2PI = math.log(2 * math.pi)
 
 @dataclass
 class IMMState:
-    """Posterior (or prediction) of an IMM: one Gaussian per model and the model weights."""
+    """Posterior (or prediction) of an IMM: one Gaussian per model and the model weights.
+
+    The arrays may be views into the tracker's per-frame stacks: never modified in place
+    (every step makes a new state)."""
 
     t_s: float
     x: np.ndarray  #: (M, 6)
     P: np.ndarray  #: (M, 6, 6)
     mu: np.ndarray  #: (M,)
+    #: the moment-matched (x, P), once computed (the tracker fills it in batches)
+    comb: Optional[Tuple[np.ndarray, np.ndarray]] = field(default=None, repr=False, compare=False)
 
     def combined(self) -> Tuple[np.ndarray, np.ndarray]:
         """Moment-matched single Gaussian of the mixture."""
-        xm = self.mu @ self.x
-        d = self.x - xm
-        Pm = np.einsum("m,mij->ij", self.mu, self.P) + np.einsum("m,mi,mj->ij", self.mu, d, d)
-        return xm, 0.5 * (Pm + Pm.T)
+        if self.comb is None:
+            xm, Pm = combine(self.x[None], self.P[None], self.mu[None])
+            self.comb = (xm[0], Pm[0])
+        return self.comb
 
     def copy(self) -> "IMMState":
         return IMMState(self.t_s, self.x.copy(), self.P.copy(), self.mu.copy())
 
 
+def combine(X: np.ndarray, P: np.ndarray, mu: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Moment-matched Gaussians of a stack of mixtures: X (K, M, 6), P (K, M, 6, 6),
+    mu (K, M) -> (K, 6), (K, 6, 6)."""
+    xm = np.einsum("km,kmi->ki", mu, X)
+    d = X - xm[:, None, :]
+    Pm = np.einsum("km,kmij->kij", mu, P) + np.einsum("km,kmi,kmj->kij", mu, d, d)
+    return xm, 0.5 * (Pm + Pm.transpose(0, 2, 1))
+
+
 class IMMFilter:
     """Interacting multiple model filter over nearly-constant-velocity models of different
-    process noise, with an EKF updater for the radar measurement."""
+    process noise, with an EKF updater for the radar measurement.
+
+    The work is done on stacks of states (``predict_many``, ``update_many``): the tracker
+    predicts every hypothesis of every track, and updates every associated one, in one
+    pass of array operations per frame (on 6-state models, per-call overhead is most of
+    the cost; docs/tracking.md).  ``predict`` and ``update`` are the same on one state."""
 
     def __init__(self, models: Sequence[ConstantVelocity], sojourn_s: Sequence[float],
                  mode_init: Sequence[float], mmodel: RadarMeasurementModel):
@@ -62,17 +81,22 @@ class IMMFilter:
 
     # --- predictor ---------------------------------------------------------------------
     def predict(self, s: IMMState, t_s: float) -> IMMState:
-        dt = t_s - s.t_s
+        xp, Pp, c = self.predict_many(s.x[None], s.P[None], s.mu[None], t_s - s.t_s)
+        return IMMState(t_s, xp[0], Pp[0], c[0])
+
+    def predict_many(self, X: np.ndarray, P: np.ndarray, mu: np.ndarray, dt: float):
+        """IMM mixing and CV prediction by dt of a stack: X (K, M, 6), P (K, M, 6, 6),
+        mu (K, M) -> predicted (X, P, mu)."""
         T, F, Q = self._step(dt)
-        c = np.maximum(s.mu @ T, 1e-12)  # predicted model probabilities
-        # mixing: w[i, j] = P(model i before | model j now)
-        w = (T * s.mu[:, None]) / c[None, :]
-        x0 = w.T @ s.x  # (M, 6)
-        D = s.x[None, :, :] - x0[:, None, :]  # D[j, i] = x_i - x0_j
-        P0 = np.einsum("ij,ikl->jkl", w, s.P) + np.einsum("ij,jik,jil->jkl", w, D, D)
+        c = np.maximum(mu @ T, 1e-12)  # predicted model probabilities
+        # mixing: w[k, i, j] = P(model i before | model j now)
+        w = (T[None] * mu[:, :, None]) / c[:, None, :]
+        x0 = np.einsum("kij,kil->kjl", w, X)  # (K, M, 6)
+        D = X[:, None, :, :] - x0[:, :, None, :]  # D[k, j, i] = x_i - x0_j
+        P0 = np.einsum("kij,kilm->kjlm", w, P) + np.einsum("kij,kjil,kjim->kjlm", w, D, D)
         xp = x0 @ F.T
         Pp = F @ P0 @ F.T + Q  # every model is CV: one F, a Q per model
-        return IMMState(t_s, xp, 0.5 * (Pp + Pp.transpose(0, 2, 1)), c)
+        return xp, 0.5 * (Pp + Pp.swapaxes(-1, -2)), c
 
     def _step(self, dt: float):
         """Markov matrix, F and the stacked Q for a step of dt (cached: dt is nearly
@@ -96,33 +120,44 @@ class IMMFilter:
         Returns the posterior and the log-likelihood of the measurement under the mixture.
         """
         use = meas.mask if use is None else use
-        idx = np.flatnonzero(use)
-        M = self.n_models
-        xs = np.empty_like(pred.x)
-        Ps = np.empty_like(pred.P)
-        logl = np.empty(M)
-        R = meas.R[np.ix_(idx, idx)]
-        I = np.eye(NX)
-        for j in range(M):
-            x, P = pred.x[j], pred.P[j]
-            zp = self.mm.function(x)
-            H = self.mm.jacobian(x)[idx]
-            y = self.mm.residual(meas.z, zp)[idx]
-            PHt = P @ H.T
-            S = H @ PHt + R
-            # S is at most 4 x 4: one explicit inverse is cheaper than three LAPACK solves
-            # (per-call overhead dominates at this size, here and on the A53)
-            Si = np.linalg.inv(S)
-            K = PHt @ Si
-            sign, logdet = np.linalg.slogdet(S)
-            logl[j] = -0.5 * (y @ Si @ y) - 0.5 * logdet - 0.5 * len(idx) * _LOG2PI
-            xs[j] = x + K @ y
-            A = I - K @ H
-            Pj = A @ P @ A.T + K @ R @ K.T  # Joseph form: stays symmetric positive
-            Ps[j] = 0.5 * (Pj + Pj.T)
-        lmax = logl.max()
-        lw = np.exp(logl - lmax) * pred.mu
-        tot = lw.sum()
-        mu = lw / tot
-        return IMMState(pred.t_s, xs, Ps, np.maximum(mu, 1e-12) / np.maximum(mu, 1e-12).sum()), \
-            float(lmax + math.log(tot))
+        xs, Ps, mu, ll = self.update_many(pred.x[None], pred.P[None], pred.mu[None],
+                                          meas.z[None], np.diag(meas.R)[None], np.flatnonzero(use))
+        return IMMState(pred.t_s, xs[0], Ps[0], mu[0]), float(ll[0])
+
+    def update_many(self, X: np.ndarray, P: np.ndarray, mu: np.ndarray, z: np.ndarray,
+                    r: np.ndarray, idx: np.ndarray):
+        """EKF update of a stack of K predictions (X (K, M, 6), P (K, M, 6, 6), mu (K, M)),
+        each with its measurement z (K, 4) of noise variances r (K, 4) (R is diagonal),
+        using the components idx (the same for the whole stack).
+
+        Returns the posteriors (X, P, mu) and the log-likelihood of each measurement under
+        its mixture (K,)."""
+        K, M = mu.shape
+        n = K * M
+        x = X.reshape(n, NX)
+        Pf = P.reshape(n, NX, NX)
+        zr = np.repeat(z, M, axis=0)
+        zp, H = self.mm.linearise_many(x)
+        H = H[:, idx]  # (n, d, 6)
+        y = self.mm.residual(zr, zp)[:, idx]
+        R = np.repeat(r[:, idx], M, axis=0)[:, :, None] * np.eye(len(idx))
+        Ht = H.swapaxes(1, 2)
+        PHt = Pf @ Ht
+        S = H @ PHt + R
+        # S is at most 4 x 4: one explicit inverse is cheaper than three LAPACK solves
+        # (per-call overhead dominates at this size, here and on the A53)
+        Si = np.linalg.inv(S)
+        Kg = PHt @ Si
+        _, logdet = np.linalg.slogdet(S)
+        q = np.einsum("ni,nij,nj->n", y, Si, y)
+        logl = (-0.5 * q - 0.5 * logdet - 0.5 * len(idx) * _LOG2PI).reshape(K, M)
+        xs = x + (Kg @ y[:, :, None])[:, :, 0]
+        A = np.eye(NX) - Kg @ H
+        Pj = A @ Pf @ A.swapaxes(1, 2) + Kg @ R @ Kg.swapaxes(1, 2)  # Joseph form: stays symmetric positive
+        Ps = 0.5 * (Pj + Pj.swapaxes(1, 2))
+        lmax = logl.max(axis=1)
+        lw = np.exp(logl - lmax[:, None]) * mu
+        tot = lw.sum(axis=1)
+        mu_new = np.maximum(lw / tot[:, None], 1e-12)
+        mu_new /= mu_new.sum(axis=1, keepdims=True)
+        return xs.reshape(K, M, NX), Ps.reshape(K, M, NX, NX), mu_new, lmax + np.log(tot)

@@ -141,43 +141,70 @@ class Deleter:
         self.p = params
         self.dup_gate = float(chi2.ppf(params.duplicate_probability, 3))
 
-    def expired(self, tr: Track, t_s: float) -> bool:
+    def expired(self, tr: Track, t_s: float, position_sigma: Optional[float] = None) -> bool:
+        """``position_sigma``: the 1-sigma (m) of the largest position axis of the track's
+        estimate, when the caller has it (the tracker computes them all at once)."""
         if t_s - tr.last_hit_t > self.p.max_coast_s and tr.misses >= self.p.max_coast_frames:
             return True
-        _, P = tr.estimate()
-        sig = math.sqrt(max(np.linalg.eigvalsh(P[:3, :3])[-1], 0.0))
+        sig = position_sigma
+        if sig is None:
+            _, P = tr.estimate()
+            sig = math.sqrt(max(np.linalg.eigvalsh(P[:3, :3])[-1], 0.0))
         return sig > self.p.max_position_sigma_m
 
     def duplicates(self, tracks: List[Track], t_s: float) -> List[Track]:
         """Confirmed tracks that have shadowed an older one for duplicate_s."""
         conf = [t for t in tracks if t.status == CONFIRMED]
-        est = [t.estimate() for t in conf]
-        doomed = []
+        doomed: List[Track] = []
         flagged = set()
-        for i in range(len(conf)):
-            for j in range(i + 1, len(conf)):
-                # positions only: two tracks on one target keep their velocity estimates
-                # apart for seconds (each took different looks), but not their positions;
-                # two real targets sit within the combined position sigma only in passing
-                (xi, Pi), (xj, Pj) = est[i], est[j]
-                d = xi[:3] - xj[:3]
+        if len(conf) >= 2:
+            est = [t.estimate() for t in conf]
+            X = np.stack([x for x, _ in est])
+            P3 = np.stack([P[:3, :3] for _, P in est])
+            ii, jj = _pairs(len(conf))
+            # positions only: two tracks on one target keep their velocity estimates
+            # apart for seconds (each took different looks), but not their positions;
+            # two real targets sit within the combined position sigma only in passing.
+            # Or, whatever the covariances say, closer than the radar resolves (one
+            # range cell) and flying alike: the detector cannot give them apart
+            d = X[ii, :3] - X[jj, :3]
+            dd = np.einsum("ki,ki->k", d, d)
+            S = P3[ii] + P3[jj]
+            # exact pre-test: d' S^-1 d >= |d|^2 / trace(S) for a covariance S, so a pair
+            # farther apart than that (nearly every pair) needs no solve (the slack covers
+            # rounding at the bounds)
+            slack = 1.0 + 1e-9
+            cand = ((dd <= slack * self.dup_gate * np.trace(S, axis1=1, axis2=2))
+                    | (dd <= slack * self.p.duplicate_distance_m ** 2))
+            hit = np.zeros(len(ii), dtype=bool)
+            for k in np.flatnonzero(cand).tolist():
                 try:
-                    d2 = float(d @ np.linalg.solve(Pi[:3, :3] + Pj[:3, :3], d))
+                    d2 = float(d[k] @ np.linalg.solve(S[k], d[k]))
                 except np.linalg.LinAlgError:
                     continue
-                # or, whatever the covariances say, closer than the radar resolves (one
-                # range cell) and flying alike: the detector cannot give them apart
-                close = (float(np.linalg.norm(d)) <= self.p.duplicate_distance_m
-                         and float(np.linalg.norm(xi[3:] - xj[3:])) <= self.p.duplicate_speed_mps)
-                if d2 <= self.dup_gate or close:
-                    flagged.add(i)
-                    flagged.add(j)
-                    young = conf[i] if conf[i].born_t > conf[j].born_t else conf[j]
-                    if young.dup_since is None:
-                        young.dup_since = t_s
-                    elif t_s - young.dup_since >= self.p.duplicate_s and young not in doomed:
-                        doomed.append(young)
+                close = (math.sqrt(dd[k]) <= self.p.duplicate_distance_m
+                         and float(np.linalg.norm(X[ii[k], 3:] - X[jj[k], 3:])) <= self.p.duplicate_speed_mps)
+                hit[k] = d2 <= self.dup_gate or close
+            for i, j in zip(ii[hit].tolist(), jj[hit].tolist()):
+                flagged.add(i)
+                flagged.add(j)
+                young = conf[i] if conf[i].born_t > conf[j].born_t else conf[j]
+                if young.dup_since is None:
+                    young.dup_since = t_s
+                elif t_s - young.dup_since >= self.p.duplicate_s and young not in doomed:
+                    doomed.append(young)
         for k, t in enumerate(conf):
             if k not in flagged:
                 t.dup_since = None
         return doomed
+
+
+_PAIRS: dict = {}
+
+
+def _pairs(n: int):
+    """(i, j) index arrays of the pairs i < j of n items, in row order (cached)."""
+    got = _PAIRS.get(n)
+    if got is None:
+        got = _PAIRS[n] = np.triu_indices(n, 1)
+    return got

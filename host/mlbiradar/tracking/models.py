@@ -144,6 +144,47 @@ class RadarMeasurementModel:
         H[I_RD, 3:] = 0.5 * (ua + ub)
         return H
 
+    def function_many(self, X: np.ndarray) -> np.ndarray:
+        """h(x) of a stack of states X (K, 6) -> (K, 4); the same formulas as function."""
+        return self.linearise_many(X, jacobian=False)[0]
+
+    def jacobian_many(self, X: np.ndarray) -> np.ndarray:
+        """Jacobians of a stack of states X (K, 6) -> (K, 4, 6); as jacobian."""
+        return self.linearise_many(X)[1]
+
+    def linearise_many(self, X: np.ndarray, jacobian: bool = True):
+        """(h(X) (K, 4), Jacobians (K, 4, 6) or None) of a stack of states X (K, 6): the
+        formulas of function and jacobian, sharing their intermediate terms."""
+        p, v = X[:, :3], X[:, 3:]
+        a = p - self.ref
+        b = p - self.tx
+        da = np.sqrt(np.einsum("ki,ki->k", a, a))[:, None]
+        db = np.sqrt(np.einsum("ki,ki->k", b, b))[:, None]
+        ua, ub = a / da, b / db
+        g = 0.5 * (ua + ub)  # d range / d p = d radial velocity / d v
+        z = np.empty((len(X), NZ))
+        z[:, I_R] = 0.5 * (da[:, 0] + db[:, 0])
+        z[:, I_AZ] = np.arctan2(a[:, 0], a[:, 1])
+        z[:, I_EL] = np.arcsin(np.clip(a[:, 2] / da[:, 0], -1.0, 1.0))
+        z[:, I_RD] = np.einsum("ki,ki->k", g, v)
+        if not jacobian:
+            return z, None
+        H = np.zeros((len(X), NZ, NX))
+        H[:, I_R, :3] = g
+        rho2 = a[:, 0] ** 2 + a[:, 1] ** 2
+        H[:, I_AZ, 0] = a[:, 1] / rho2
+        H[:, I_AZ, 1] = -a[:, 0] / rho2
+        # d asin(z/d)/dp = (e_z d - z u) / (d * rho)
+        el = -a[:, 2:3] * ua
+        el[:, 2] += da[:, 0]
+        H[:, I_EL, :3] = el / (da * np.sqrt(rho2)[:, None])
+        # d(u.v)/dp = (v - u (u.v)) / d
+        uav = np.einsum("ki,ki->k", ua, v)[:, None]
+        ubv = np.einsum("ki,ki->k", ub, v)[:, None]
+        H[:, I_RD, :3] = 0.5 * ((v - ua * uav) / da + (v - ub * ubv) / db)
+        H[:, I_RD, 3:] = g
+        return z, H
+
     def residual(self, z: np.ndarray, zp: np.ndarray) -> np.ndarray:
         """z - zp with the azimuth wrapped to (-pi, pi] and the radial velocity unwrapped
         against the prediction (the Doppler FFT folds it into +-V_un)."""
@@ -167,6 +208,10 @@ class RadarMeasurementModel:
     def sigmas(self, snr_db: float, az: float, el: float,
                angle_sigma: Optional[Tuple[float, float]] = None) -> np.ndarray:
         """1-sigma of range (m), azimuth, elevation (rad), radial velocity (m/s)."""
+        return np.array(self._sigmas(snr_db, az, el, angle_sigma))
+
+    def _sigmas(self, snr_db: float, az: float, el: float,
+                angle_sigma: Optional[Tuple[float, float]] = None) -> Tuple[float, float, float, float]:
         p, cfg = self.p, self.cfg
         snr_db = snr_db if math.isfinite(snr_db) else p.snr_default_db
         snr = 10 ** (snr_db / 10)
@@ -186,21 +231,29 @@ class RadarMeasurementModel:
             s_el = p.angle_crb_scale * base / (self.l_el * ce)
         s_az = math.sqrt(s_az ** 2 + floor ** 2)
         s_el = math.sqrt(s_el ** 2 + floor ** 2)
-        return np.array([s_r, s_az, s_el, s_v])
+        return s_r, s_az, s_el, s_v
 
     def measurement(self, det, index: int) -> Measurement:
         """Turn a :class:`mlbiradar.types.Detection` into a Measurement."""
+        z, var, mask, snr = self.measurement_arrays(det)
+        return Measurement(z=np.array(z), R=np.diag(var), mask=np.array(mask), snr_db=snr, index=index)
+
+    def measurement_arrays(self, det):
+        """(z, noise variances, measured mask, SNR dB) of a detection as plain tuples (the
+        tracker builds a frame's arrays from these, without a Measurement per detection).
+        Unmeasured components (NaN angles) have z = 0 and mask False."""
         az = math.radians(det.azimuth_deg) if det.azimuth_deg is not None else float("nan")
         el = math.radians(det.elevation_deg) if det.elevation_deg is not None else float("nan")
-        z = np.array([float(det.range_m), az, el, float(det.radial_velocity_mps)])
-        mask = np.isfinite(z)
-        sig = self.sigmas(float(det.snr_db), az, el, _angle_sigma_of(det))
         v = float(det.radial_velocity_mps)
+        z = (float(det.range_m), az, el, v)
+        mask = tuple(math.isfinite(c) for c in z)
+        snr = float(det.snr_db)
+        s_r, s_az, s_el, s_v = self._sigmas(snr, az, el, _angle_sigma_of(det))
         notch = self.p.mti_notch_bins * self.cfg.speed_resolution_mps
         if notch > 0 and math.isfinite(v) and abs(v) < notch:
-            sig[3] = math.sqrt(sig[3] ** 2 + notch ** 2 / 3)
-        z = np.where(mask, z, 0.0)
-        return Measurement(z=z, R=np.diag(sig ** 2), mask=mask, snr_db=float(det.snr_db), index=index)
+            s_v = math.sqrt(s_v ** 2 + notch ** 2 / 3)
+        z = tuple(c if m else 0.0 for c, m in zip(z, mask))
+        return z, (s_r ** 2, s_az ** 2, s_el ** 2, s_v ** 2), mask, snr
 
 
 def _angle_sigma_of(det) -> Optional[Tuple[float, float]]:
@@ -211,7 +264,14 @@ def _angle_sigma_of(det) -> Optional[Tuple[float, float]]:
     """
     ex = getattr(det, "extra", None) or {}
     s = ex.get("angle_sigma_deg")
-    if s is not None:
+    if type(s) is tuple and len(s) == 2:  # the angle stage's own form: no array needed
+        try:
+            sa, se = float(s[0]), float(s[1])
+        except (TypeError, ValueError):
+            sa = se = math.nan
+        if math.isfinite(sa) and math.isfinite(se) and sa > 0 and se > 0:
+            return sa, se
+    elif s is not None:
         arr = np.atleast_1d(np.asarray(s, dtype=float))
         if arr.size == 1 and math.isfinite(arr[0]) and arr[0] > 0:
             return float(arr[0]), float(arr[0])

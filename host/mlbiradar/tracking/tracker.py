@@ -22,12 +22,14 @@ import numpy as np
 from ..config import RadarConfig
 from ..errors import InputError
 from .association import INFEASIBLE, GNNAssociator, Hypothesiser, MeasurementBatch
-from .filters import IMMFilter
+from .filters import IMMFilter, IMMState, combine
 from .lifecycle import CONFIRMED, TENTATIVE, Deleter, Initiator, Track
 from .models import I_R, ConstantVelocity, RadarMeasurementModel
 from .params import TrackerParams
 
 #: columns of a track row, in tracks.csv order
+_BITS = 1 << np.arange(4)  #: measured-component pattern -> int
+
 TRACK_COLUMNS = ("t_s", "track_id", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps",
                  "range_m", "azimuth_deg", "elevation_deg")
 
@@ -67,64 +69,101 @@ class Tracker:
                              f"frame times must increase (previous {self.t_s!r})", value=t_s)
         self.t_s = t_s
         self.n_frames += 1
-        meas = []
-        for i, d in enumerate(detections):
-            if not (math.isfinite(float(d.range_m)) and d.range_m > 0):
-                continue  # no range, nothing a 3-D tracker can use
-            meas.append(self.mm.measurement(d, i))
-        self._demote_pooled(meas)
+        p = self.params
+        batch = MeasurementBatch.from_detections(self.mm, detections)
+        self._demote_pooled(batch)
 
-        for tr in self.tracks:
-            for h in tr.hyps:
-                h.pred = self.imm.predict(h.state, t_s)
-        batch = MeasurementBatch(meas)
+        # 1. predict every hypothesis of every track, in one stack
+        hyps = [h for tr in self.tracks for h in tr.hyps]
+        owner = np.array([gi for gi, tr in enumerate(self.tracks) for _ in tr.hyps], dtype=int)
+        if hyps:
+            X, P, mu = self._predict_all(hyps, t_s)
+            xm, Pm = combine(X, P, mu)
+            for k, h in enumerate(hyps):
+                h.pred = IMMState(t_s, X[k], P[k], mu[k], comb=(xm[k], Pm[k]))
 
+        # 2. gate every hypothesis against every detection at once; a track's cost is that
+        # of its best hypothesis; assign confirmed tracks first (GNN), then tentative tracks
+        # on the detections left, so a young track never steals an established target's
         free = np.ones(len(batch), dtype=bool)
         seen_by_confirmed = np.zeros(len(batch), dtype=bool)
         assigned = {}
-        for status in (CONFIRMED, TENTATIVE):
-            group = [t for t in self.tracks if t.status == status]
-            if not group or not free.any():
-                continue
-            cost = np.full((len(group), len(batch)), INFEASIBLE)
-            uses = np.zeros((len(group), len(batch), 4), dtype=bool)
-            for gi, tr in enumerate(group):
-                best_c = np.full(len(batch), INFEASIBLE)
-                # physical bound on the radial-velocity change since the last update
-                max_dv = self.params.max_accel_mps2 * (t_s - tr.last_hit_t)
-                for h in tr.hyps:
-                    x, P = h.pred.combined()
-                    c, u = self.hyp.costs(x, P, batch, allow_fallback=(
-                        status == CONFIRMED and self.params.angle_outlier_fallback
-                        and tr.fallback_run < self.params.max_fallback_run), max_dv=max_dv,
-                        doppler_fallback=status == CONFIRMED)
-                    better = c < best_c
-                    best_c[better] = c[better]
-                    uses[gi, better] = u[better]
-                cost[gi] = best_c
-            if status == CONFIRMED:
-                seen_by_confirmed |= (cost < INFEASIBLE).any(axis=0)
-            cost[:, ~free] = INFEASIBLE
-            for gi, mi in self.assoc.assign(cost):
-                assigned[group[gi].uid] = (mi, uses[gi, mi])
-                free[mi] = False
+        if hyps and len(batch):
+            st = [self.tracks[g] for g in owner.tolist()]
+            conf = np.array([t.status == CONFIRMED for t in st])
+            fallback = conf & np.array([p.angle_outlier_fallback and t.fallback_run < p.max_fallback_run
+                                        for t in st])
+            # physical bound on the radial-velocity change since the last update
+            max_dv = p.max_accel_mps2 * (t_s - np.array([t.last_hit_t for t in st]))
+            C, U = self.hyp.costs_many(xm, Pm, batch, fallback, max_dv, conf)
+            first = np.searchsorted(owner, np.arange(len(self.tracks))).tolist()
+            count = np.bincount(owner, minlength=len(self.tracks)).tolist()
+            cols = np.arange(len(batch))
+            for status in (CONFIRMED, TENTATIVE):
+                members = [gi for gi, tr in enumerate(self.tracks) if tr.status == status]
+                if not members or not free.any():
+                    continue
+                cost = np.empty((len(members), len(batch)))
+                uses = np.empty((len(members), len(batch), 4), dtype=bool)
+                for row, gi in enumerate(members):
+                    h0, nh = first[gi], count[gi]
+                    if nh == 1:
+                        cost[row], uses[row] = C[h0], U[h0]
+                    else:  # the best hypothesis per detection (the first on a tie)
+                        best = h0 + np.argmin(C[h0:h0 + nh], axis=0)
+                        cost[row], uses[row] = C[best, cols], U[best, cols]
+                if status == CONFIRMED:
+                    seen_by_confirmed |= (cost < INFEASIBLE).any(axis=0)
+                cost[:, ~free] = INFEASIBLE
+                for row, mi in self.assoc.assign(cost):
+                    assigned[self.tracks[members[row]].uid] = (mi, uses[row, mi])
+                    free[mi] = False
 
-        shared = self._share_unresolved(batch, assigned, t_s) if self.params.share_unresolved else {}
+        shared = self._share_unresolved(batch, assigned, t_s) if p.share_unresolved else {}
 
+        # 3. EKF-update every hypothesis of the assigned tracks, one stack per set of
+        # components used; the others coast
+        jobs: Dict[int, tuple] = {}  # components code -> (use, hypothesis rows, z, r)
+        k = 0
+        for tr in self.tracks:
+            nh = len(tr.hyps)
+            if tr.uid in assigned:
+                mi, use = assigned[tr.uid]
+                if tr.uid in shared:
+                    m, use = shared[tr.uid]
+                    z, r = m.z, np.diag(m.R)
+                else:
+                    z, r = batch.z[mi], batch.r[mi]
+                job = jobs.setdefault(int(use @ _BITS), (use, [], [], []))
+                job[1].extend(range(k, k + nh))
+                job[2].extend([z] * nh)
+                job[3].extend([r] * nh)
+            k += nh
+        post = {}
+        for use, rows, zs, rs in jobs.values():
+            Xs, Ps, mus, ll = self.imm.update_many(X[rows], P[rows], mu[rows], np.array(zs),
+                                                   np.array(rs), np.flatnonzero(use))
+            xc, Pc = combine(Xs, Ps, mus)
+            for j, hk in enumerate(rows):
+                post[hk] = (IMMState(t_s, Xs[j], Ps[j], mus[j], comb=(xc[j], Pc[j])), float(ll[j]))
+
+        k = 0
         for tr in self.tracks:
             tr.n_updates += 1
             if tr.uid in assigned:
                 mi, use = assigned[tr.uid]
-                m = batch.meas[mi]
+                mask = batch.mask[mi]
                 if tr.uid in shared:
                     m, use = shared[tr.uid]
+                    mask = m.mask
                 for h in tr.hyps:
-                    h.state, ll = self.imm.update(h.pred, m, use)
+                    h.state, ll = post[k]
                     h.loglik += ll
+                    k += 1
                 tr.n_hits += 1
                 tr.n_full += int(use[1] and use[2])
                 # an angle outlier taken for range and Doppler only (angles were measured)
-                fb = bool(m.mask[1] and m.mask[2] and not (use[1] or use[2]))
+                fb = bool(mask[1] and mask[2] and not (use[1] or use[2]))
                 tr.fallback_run = tr.fallback_run + 1 if fb else 0
                 tr.last_hit_t = t_s
                 tr.last_use = use
@@ -132,6 +171,7 @@ class Tracker:
             else:
                 for h in tr.hyps:
                     h.state = h.pred
+                k += len(tr.hyps)
                 tr.last_use = None
                 tr.misses += 1
             for h in tr.hyps:
@@ -140,11 +180,12 @@ class Tracker:
                 tr.last_hit_state = (t_s, *tr.estimate())
             if tr.status == TENTATIVE:
                 self.initiator.prune(tr)
-                if self.params.backfill:
+                if p.backfill:
                     for h in tr.hyps:
                         h.hist.append((t_s, h.state.combined()[0]))
 
-        # life cycle of existing tracks
+        # 4. life cycle of existing tracks
+        sig = self._position_sigmas(self.tracks)
         keep = []
         back: List[Dict[str, float]] = []
         for tr in self.tracks:
@@ -162,7 +203,7 @@ class Tracker:
                     for t_h, x_h in tr.hyps[0].hist[:-1]:  # the current frame comes below
                         back.append(self._row(t_h, tr.track_id, x_h))
                     tr.hyps[0].hist = []
-            elif self.deleter.expired(tr, t_s):
+            elif self.deleter.expired(tr, t_s, sig[tr.uid]):
                 self.ended[tr.track_id] = tr.last_hit_state
                 continue
             keep.append(tr)
@@ -178,23 +219,49 @@ class Tracker:
             if self.initiator.can_start(m):
                 self.tracks.append(self.initiator.initiate(t_s, m))
 
-        return back + self._rows(t_s)
+        return back + self._rows(t_s, sig)
+
+    def _predict_all(self, hyps, t_s: float):
+        """Stacked prediction of every hypothesis to t_s (one stack per time step: all
+        hypotheses were last updated at the previous frame, unless the caller mixes)."""
+        X = np.stack([h.state.x for h in hyps])
+        P = np.stack([h.state.P for h in hyps])
+        mu = np.stack([h.state.mu for h in hyps])
+        t_prev = [h.state.t_s for h in hyps]
+        steps = sorted(set(t_prev))
+        if len(steps) == 1:
+            return self.imm.predict_many(X, P, mu, t_s - steps[0])
+        Xp, Pp, mp = np.empty_like(X), np.empty_like(P), np.empty_like(mu)
+        t_prev = np.array(t_prev)
+        for t0 in steps:
+            sel = np.flatnonzero(t_prev == t0)
+            Xp[sel], Pp[sel], mp[sel] = self.imm.predict_many(X[sel], P[sel], mu[sel], t_s - t0)
+        return Xp, Pp, mp
+
+    def _position_sigmas(self, tracks) -> Dict[int, float]:
+        """uid -> 1-sigma (m) of the largest position axis of each track's estimate."""
+        if not tracks:
+            return {}
+        P3 = np.stack([t.estimate()[1][:3, :3] for t in tracks])
+        ev = np.linalg.eigvalsh(P3)[:, -1].tolist()
+        return {t.uid: math.sqrt(max(e, 0.0)) for t, e in zip(tracks, ev)}
 
     # ------------------------------------------------------------------------------------
-    def _demote_pooled(self, meas) -> None:
+    def _demote_pooled(self, batch: MeasurementBatch) -> None:
         """Drop the Doppler of the weaker looks of a pooled group (see pooled_range_bins)."""
-        if len(meas) < 2 or self.params.pooled_range_bins <= 0:
+        if len(batch) < 2 or self.params.pooled_range_bins <= 0:
             return
         tol = self.params.pooled_range_bins * self.cfg.range_bin_m
-        full = [m for m in meas if m.has_angles]
-        full.sort(key=lambda m: -m.snr_db if math.isfinite(m.snr_db) else math.inf)
-        for i, m in enumerate(full):
-            if not m.mask[3]:
+        z, mask, snr = batch.z, batch.mask, batch.snr_db.tolist()
+        full = np.flatnonzero(mask[:, 1] & mask[:, 2]).tolist()
+        full.sort(key=lambda i: -snr[i] if math.isfinite(snr[i]) else math.inf)
+        for a, i in enumerate(full):
+            if not mask[i, 3]:
                 continue
-            for o in full[i + 1:]:
-                if o.mask[3] and abs(o.z[0] - m.z[0]) <= tol and o.z[1] == m.z[1] and o.z[2] == m.z[2]:
-                    o.mask = o.mask.copy()
-                    o.mask[3] = False
+            for o in full[a + 1:]:
+                if mask[o, 3] and abs(z[o, 0] - z[i, 0]) <= tol and z[o, 1] == z[i, 1] and z[o, 2] == z[i, 2]:
+                    mask[o, 3] = False
+        batch.code = mask @ _BITS
 
     def _share_unresolved(self, batch, assigned, t_now: float) -> dict:
         """Give a starving confirmed track the detection of a confirmed track it cannot be
@@ -252,15 +319,15 @@ class Tracker:
                 t.share_since = None
         return out
 
-    def _rows(self, t_s: float) -> List[Dict[str, float]]:
+    def _rows(self, t_s: float, sig: Optional[Dict[int, float]] = None) -> List[Dict[str, float]]:
         rows = []
-        for tr in self.tracks:
-            if tr.status != CONFIRMED:
-                continue
-            x, P = tr.estimate()
+        conf = [t for t in self.tracks if t.status == CONFIRMED]
+        if sig is None or any(t.uid not in sig for t in conf):
+            sig = self._position_sigmas(conf)
+        for tr in conf:
+            x, _ = tr.estimate()
             rows.append(self._row(t_s, tr.track_id, x))
-            sig = math.sqrt(max(np.linalg.eigvalsh(P[:3, :3])[-1], 0.0))
-            self.log.append((t_s, tr.track_id, tr.last_hit_t == t_s, sig))
+            self.log.append((t_s, tr.track_id, tr.last_hit_t == t_s, sig[tr.uid]))
         rows.sort(key=lambda r: r["track_id"])
         return rows
 
