@@ -32,7 +32,7 @@ def test_packet_path_gives_the_same_power_and_phases():
     pa, pb = next(a.frames(1)), next(b.frames(1))
     assert pb.fabric == "board"
     assert np.array_equal(pa.power, pb.power)
-    # 16-bit phase words: +pi and -pi are the same word (the fabric model reports +pi as +2^15)
+    # 16-bit phase words compared modulo 2^16: +pi and -pi are the same angle
     assert np.all((pa.phases.astype(np.int64) - pb.phases) % 2**16 == 0)
     assert b.backend.receiver.stats.frames == 1 and b.backend.receiver.stats.gaps == 0
 
