@@ -166,12 +166,19 @@ proc create_mlbi_radar_bd {name} {
     set_property -dict [list CONFIG.c_include_mm2s 0 CONFIG.c_include_sg 0 \
         CONFIG.c_sg_length_width 26 CONFIG.c_s2mm_burst_size 64 CONFIG.c_m_axi_s2mm_data_width 128] $dma
     connect_bd_intf_net [get_bd_intf_pins radar_ctrl_0/m_axis] [get_bd_intf_pins $dma/S_AXIS_S2MM]
-    # GPIO: raw_enable out (channel 1); the glue's sticky loss flags in (channel 2):
-    # {capture_fanout desync, adc_merge trig_overrun, adc_merge skewed, adc_merge stalled}
+    # GPIO channel 1 out: bit 0 raw_enable, bit 1 adc_merge clear (held while 1: the host
+    # pulses it to zero adc_merge's counters and sticky flags); channel 2 in, the glue's sticky
+    # loss flags: {capture_fanout desync, adc_merge trig_overrun, adc_merge skewed, adc_merge stalled}
+    # (mlbiradar.board.backend GLUE_OUT_BITS / GLUE_FLAGS)
     set gpio [create_bd_cell -type ip -vlnv xilinx.com:ip:axi_gpio glue_gpio]
-    set_property -dict [list CONFIG.C_GPIO_WIDTH 1 CONFIG.C_ALL_OUTPUTS 1 CONFIG.C_IS_DUAL 1 \
+    set_property -dict [list CONFIG.C_GPIO_WIDTH 2 CONFIG.C_ALL_OUTPUTS 1 CONFIG.C_IS_DUAL 1 \
         CONFIG.C_GPIO2_WIDTH 4 CONFIG.C_ALL_INPUTS_2 1] $gpio
-    connect_bd_net [get_bd_pins $gpio/gpio_io_o] [get_bd_pins capture_fanout_0/raw_enable]
+    foreach {bit pin} {0 capture_fanout_0/raw_enable 1 adc_merge_0/clear} {
+        set sl [create_bd_cell -type ip -vlnv xilinx.com:ip:xlslice glue_out_$bit]
+        set_property -dict [list CONFIG.DIN_WIDTH 2 CONFIG.DIN_FROM $bit CONFIG.DIN_TO $bit] $sl
+        connect_bd_net [get_bd_pins $gpio/gpio_io_o] [get_bd_pins $sl/Din]
+        connect_bd_net [get_bd_pins $sl/Dout] [get_bd_pins $pin]
+    }
     set flags [create_bd_cell -type ip -vlnv xilinx.com:ip:xlconcat glue_flags]
     set_property CONFIG.NUM_PORTS 4 $flags
     connect_bd_net [get_bd_pins adc_merge_0/stalled] [get_bd_pins $flags/In0]

@@ -126,3 +126,28 @@ def test_pins_the_block_design_uses_exist(root):
             if pin not in a and f"{base}_*" not in a and pin not in ("ap_clk", "ap_rst_n"):
                 missing.append(f"{cell}/{pin}")
     assert not missing, f"bd_mlbi_radar.tcl wires pins that the sources do not have: {missing}"
+
+
+def test_glue_gpio_bits_match_the_backend(root):
+    """The glue GPIO's bit assignment in the block design is the one the host backend uses:
+    output slices (raw_enable, adc_merge clear) and the input concat of sticky flags."""
+    from mlbiradar.board.backend import GLUE_FLAGS, GLUE_OUT_BITS
+    bd = (root / "hw/bd_mlbi_radar.tcl").read_text()
+    width = int(re.search(r"CONFIG\.C_GPIO_WIDTH (\d+)", bd).group(1))
+    assert width == len(GLUE_OUT_BITS)
+    pairs = re.search(r"foreach \{bit pin\} \{([^}]*)\}", bd).group(1).split()
+    out = {int(b): p for b, p in zip(pairs[::2], pairs[1::2])}
+    assert sorted(out) == list(range(width))
+    ports = _sv_ports(root)
+    names = {"capture_fanout_0/raw_enable": "raw_enable", "adc_merge_0/clear": "adc_merge_clear"}
+    for bit, pin in out.items():
+        cell, port = pin.split("/")
+        assert port in ports[cell.rsplit("_", 1)[0]], pin
+        assert GLUE_OUT_BITS[bit] == names[pin], (bit, pin)
+    flag_pins = {"adc_merge_0/stalled": "adc_merge_stalled", "adc_merge_0/skewed": "adc_merge_skewed",
+                 "adc_merge_0/trig_overrun": "adc_merge_trig_overrun",
+                 "capture_fanout_0/desync": "fanout_desync"}
+    ins = re.findall(r"connect_bd_net \[get_bd_pins (\w+/\w+)\] \[get_bd_pins \$flags/In(\d)\]", bd)
+    assert len(ins) == len(GLUE_FLAGS)
+    for pin, i in ins:
+        assert GLUE_FLAGS[int(i)] == flag_pins[pin], (pin, i)

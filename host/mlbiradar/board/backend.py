@@ -62,6 +62,8 @@ def dds_registers(cfg: RadarConfig, n_chirps: int = 1) -> Dict[str, int]:
 
 #: bits of the glue GPIO's input channel (hw/bd_mlbi_radar.tcl, glue_flags concat)
 GLUE_FLAGS = ("adc_merge_stalled", "adc_merge_skewed", "adc_merge_trig_overrun", "fanout_desync")
+#: bits of the glue GPIO's output channel (hw/bd_mlbi_radar.tcl, glue_out_* slices)
+GLUE_OUT_BITS = ("raw_enable", "adc_merge_clear")
 
 
 def capture5_registers(cfg: RadarConfig) -> Dict[str, int]:
@@ -94,6 +96,7 @@ class BoardBackend:
         self.cfg: Optional[RadarConfig] = None
         self.plan = None
         self.log: List[str] = []
+        self._glue_out_word = 0  #: what the host last wrote to the glue GPIO's channel 1
 
     def configure(self, cfg: RadarConfig) -> RadarConfig:
         self.plan = make_plan(cfg, self.board)  # validated first, without touching hardware
@@ -115,12 +118,25 @@ class BoardBackend:
         cap.set(**capture5_registers(cfg))
         cap.set_delays(self.capture_delays or capture5_default_delays(cfg))
         self._raw_enable(False)
+        self.clear_glue_flags()  # flags left from before this configuration are not this run's
         self.cfg = cfg
         return cfg
 
-    # --- glue GPIO: raw_enable out, sticky loss flags of adc_merge / capture_fanout in ------
+    # --- glue GPIO: raw_enable and adc_merge clear out, sticky loss flags in ----------------
+    def _glue_out(self, bit: str, on: bool) -> None:
+        mask = 1 << GLUE_OUT_BITS.index(bit)
+        self._glue_out_word = (self._glue_out_word & ~mask) | (mask if on else 0)
+        self.ol.glue_gpio.channel1.write(self._glue_out_word, (1 << len(GLUE_OUT_BITS)) - 1)
+
     def _raw_enable(self, on: bool) -> None:
-        self.ol.glue_gpio.channel1.write(int(on), 0x1)
+        self._glue_out("raw_enable", on)
+
+    def clear_glue_flags(self) -> None:
+        """Zero adc_merge's counters and sticky flags (its `clear` is held while the bit is 1;
+        AXI GPIO writes are many fabric clocks apart, so set-then-clear is at least one clock).
+        capture_fanout's `desync` clears only with the fabric reset."""
+        self._glue_out("adc_merge_clear", True)
+        self._glue_out("adc_merge_clear", False)
 
     def glue_flags(self) -> Dict[str, bool]:
         v = int(self.ol.glue_gpio.channel2.read())
