@@ -155,8 +155,9 @@ def decide(model: Model, feats: Mapping[str, float], n_frames: int) -> Tuple[str
         cls = UNKNOWN
     elif cls == "clutter" and plateau_detectability_z(feats, n_frames) < CLUTTER_EVIDENCE_Z:
         cls = UNKNOWN
-    if (feats["herm_z"] >= detect_threshold(n_frames) and n_frames >= MIN_FRAMES
-            and feats["body_snr_db"] >= MIN_BODY_SNR_DB):
+    found = feats.get("herm_found")
+    found = feats["herm_z"] >= detect_threshold(n_frames) if found is None else bool(found)
+    if found and n_frames >= MIN_FRAMES and feats["body_snr_db"] >= MIN_BODY_SNR_DB:
         # a detected HERM comb is itself a calibrated test for rotors (no detection on 189
         # tracks without rotors, docs/mds.md): it decides "drone" whatever the model says
         # (the model, fitted on the part's generator, can put a far hovering drone with a

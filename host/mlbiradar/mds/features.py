@@ -76,6 +76,9 @@ def mds_features(m: MdsMap, h: Optional[HermResult]) -> Dict[str, float]:
     cv = float(np.std(nf) / (np.mean(nf) + 1e-9)) if f_ > 1 else 0.0
     return {
         "herm_z": float(np.clip(h.score_z if h is not None else 0.0, -5, 60)),
+        # the estimator's decision (track-before-detect or, on long tracks, the pooled
+        # statistic): not a model input, used by classify.decide
+        "herm_found": float(bool(h is not None and h.found)),
         "body_snr_db": float(np.median(m.body_snr_db)),
         "near_rel_db": _rel_db(near_tot, float(np.sum(body))),
         "far_rel_db": _rel_db(float(np.sum(far_f)), float(np.sum(body))),

@@ -84,6 +84,15 @@ DETECT_Z_PER_FRAME = 0.0
 
 def detect_threshold(n_frames: int) -> float:
     return DETECT_Z + DETECT_Z_PER_FRAME * n_frames
+#: blind rates (:func:`blind_rates`): a rate is blind when its comb's teeth, grouped
+#: within one Doppler bin, form fewer groups than this fraction of their number, or fewer
+#: than this many groups
+BLIND_MIN_FRACTION = 0.5
+BLIND_MIN_GROUPS = 10
+#: ... teeth closer than this (Hz) form one group: two 256-chirp Doppler bins, half a
+#: 64-chirp one (a bird's spectrum is structured on that scale; with one 256-chirp bin a
+#: synthetic clutter track still gave a false detection at 83.7 rev/s)
+BLIND_GROUP_HZ = 13.0
 #: a tooth is a visible HERM line when its frame-averaged excess is this many sigma
 LINE_SIGMA = 4.0
 #: largest relative drift of the flash rate per second the track-before-detect follows:
@@ -172,6 +181,38 @@ def aligned_excess(m: MdsMap) -> np.ndarray:
     idx = (np.arange(nb)[None, :] + k[:, None] - nb // 2) % nb
     a = np.take_along_axis(m.power, idx, axis=1)
     return a.mean(axis=0) - 1.0
+
+
+def blind_rates(flash_hz: np.ndarray, prf_hz: float, exclusion_hz: float, cell_hz: float) -> np.ndarray:
+    """Mask of the candidate flash rates whose comb folds onto too few distinct places.
+
+    Near f = p PRF / q with small q the sampled flash train is (nearly) periodic with q
+    PRIs and the teeth (k f) mod PRF, k = +-1 .. +-K, pile up in about q - 1 groups (teeth
+    k and k + q lie q |f - p PRF / q| apart): the comb samples the spectrum at only those few
+    Doppler offsets and its statistic has a heavy tail on any broad spectrum (birds and
+    clutter gave false detections at PRF/10 = 83.3 and PRF/8 = 104.2 rev/s).  Teeth closer
+    than ``cell_hz`` (BLIND_GROUP_HZ) form one group; a rate is blind when its teeth form
+    fewer than BLIND_MIN_FRACTION x their number of groups, or fewer than
+    BLIND_MIN_GROUPS.  Independent of the data: for this waveform 11.9 % of the prior
+    range, seven zones 1.1-2.1 rev/s wide around PRF/11, PRF/10, PRF/9, PRF/8, PRF/7,
+    PRF/6 and 2 PRF/11 (docs/mds.md lists them)."""
+    f = np.asarray(flash_hz, float)
+    kmax = max(1, int(COMB_MAX_DOPPLER_HZ // f.min()))
+    kk = np.arange(1, kmax + 1)
+    ks = np.concatenate([kk, -kk])[None, :]
+    inband = np.abs(ks) * f[:, None] <= COMB_MAX_DOPPLER_HZ
+    b = (ks * f[:, None]) % prf_hz
+    use = inband & (np.minimum(b, prf_hz - b) > exclusion_hz)
+    n = use.sum(axis=1)
+    srt = np.sort(np.where(use, b, 2 * prf_hz), axis=1)  # unused teeth last
+    between_used = np.arange(srt.shape[1] - 1)[None, :] < (n - 1)[:, None]
+    groups = 1 + np.sum(between_used & (np.diff(srt, axis=1) > cell_hz), axis=1)
+    # the circle closes: the last and the first group merge when the wrap gap is small
+    last = np.take_along_axis(srt, np.maximum(n - 1, 0)[:, None], axis=1)[:, 0]
+    wrap = srt[:, 0] + prf_hz - last
+    groups = np.where((n > 1) & (wrap <= cell_hz) & (groups > 1), groups - 1, groups)
+    groups = np.where(n > 0, groups, 0)
+    return (groups < BLIND_MIN_FRACTION * n) | (groups < BLIND_MIN_GROUPS)
 
 
 def _teeth(f: float, nb: int, binhz: float, excl: float):
@@ -356,6 +397,9 @@ def estimate(cfg: RadarConfig, x: np.ndarray, m: MdsMap, *, n_blades: int = N_BL
     ss = apply_comb(ex, plan)  # (F, G)
     sa = acf_comb_frames(flash_acf_frames(cfg, yb), grid, cfg.pri_s)
     zt = _z_rows(ss) + _z_rows(sa)  # (F, G)
+    # blind rates carry no evidence (their comb samples only a few Doppler offsets)
+    blind = blind_rates(grid, 1.0 / cfg.pri_s, excl * binhz, BLIND_GROUP_HZ)
+    zt[:, blind] = 0.0
     # 3. non-coherent integration along a drifting rate (track-before-detect)
     t = np.asarray(m.t_s, float)
     v, path = track_rate(zt, t, step_hz, grid)

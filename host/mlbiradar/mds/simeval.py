@@ -38,8 +38,8 @@ FULL_SAMPLES = 8192
 FAST_SAMPLES = 2048  #: 10 us window: the echo of a target at 800 m still fills 47 % of it
 
 
-def fast_config(chirps: int, max_range_m: float = 1000.0) -> RadarConfig:
-    return RadarConfig().replace(samples_per_chirp=FAST_SAMPLES, max_range_m=max_range_m,
+def fast_config(chirps: int, max_range_m: float = 1000.0, samples_per_chirp: int = FAST_SAMPLES) -> RadarConfig:
+    return RadarConfig().replace(samples_per_chirp=samples_per_chirp, max_range_m=max_range_m,
                                  chirps_per_frame=chirps)
 
 
@@ -96,8 +96,12 @@ def expected_snr_db(range_m: float, rcs_dbsm: float, chirps: int) -> float:
 
 def scenario(kind: str, range_m: float, chirps: int, n_frames: int, rng: np.random.Generator,
              rcs_boost_db: float, frame_interval_s: Optional[float] = None,
-             overrides: Optional[dict] = None) -> Tuple[dict, dict]:
-    """A one-target scenario dict for mlbiradar.sim, and the target's nominal parameters."""
+             overrides: Optional[dict] = None, anchor: str = "start") -> Tuple[dict, dict]:
+    """A one-target scenario dict for mlbiradar.sim, and the target's nominal parameters.
+
+    anchor: "start" puts the target at range_m at the first frame; "middle" at the middle
+    of the observation (long tracks: a 15 s track at 18 m/s moves 270 m, and "a drone at
+    800 m" should mean the range it is observed around, not where it started)."""
     frame_s = chirps * 0.6e-3
     dur = (frame_interval_s or frame_s) * n_frames + 1.0
     az = math.radians(rng.uniform(-30, 30))
@@ -111,6 +115,10 @@ def scenario(kind: str, range_m: float, chirps: int, n_frames: int, rng: np.rand
         speed = rng.uniform(3, 18)
     hd = rng.uniform(0, 2 * math.pi)
     v = speed * np.array([math.cos(hd), math.sin(hd), rng.normal(0, 0.05)])
+    if anchor == "middle":
+        p0 = p0 - v * (frame_interval_s or frame_s) * n_frames / 2
+    elif anchor != "start":
+        raise ValueError(f"anchor must be 'start' or 'middle', not {anchor!r}")
     p1 = p0 + v * dur
     t = {"id": 1, "kind": "quadcopter" if kind == "drone" else kind,
          "waypoints": [[0.0] + p0.tolist(), [dur] + p1.tolist()], "interpolation": "linear"}
@@ -131,15 +139,20 @@ def scenario(kind: str, range_m: float, chirps: int, n_frames: int, rng: np.rand
 
 def simulate_track(kind: str, range_m: float, chirps: int, n_frames: int, seed: int,
                    frame_interval_s: Optional[float] = None, overrides: Optional[dict] = None,
-                   workdir: Optional[Path] = None, rng: Optional[np.random.Generator] = None):
-    """(records, rows, info) of one simulated track gated at its truth range."""
+                   workdir: Optional[Path] = None, rng: Optional[np.random.Generator] = None,
+                   anchor: str = "start", samples_per_chirp: int = FAST_SAMPLES):
+    """(records, rows, info) of one simulated track gated at its truth range.
+
+    samples_per_chirp: 2048 by default; long tracks whose range changes by 100 m or more
+    use 4096, whose SNR compensation is nearly flat with range (3.4 dB at 600 m, 4.4 dB at
+    950 m, against 9.2 ... 17.9 dB at 2048: the compensation is computed at range_m only)."""
     from ..capture import read_capture
     from ..fabric import FabricModel
     from ..sim import simulate
     rng = rng or np.random.default_rng(seed)
-    cfg = fast_config(chirps)
+    cfg = fast_config(chirps, samples_per_chirp=samples_per_chirp)
     sc, nominal = scenario(kind, range_m, chirps, n_frames, rng, snr_compensation_db(cfg, range_m),
-                           frame_interval_s, overrides)
+                           frame_interval_s, overrides, anchor)
     tmp = Path(workdir or tempfile.mkdtemp(prefix="mds-simeval-"))
     path = simulate(sc, cfg=cfg, out_dir=tmp, seed=seed, name=f"{kind}_{seed}")
     cap = read_capture(path)
