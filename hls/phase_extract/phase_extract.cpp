@@ -55,22 +55,33 @@ void phase_extract(hls::stream<pex::cell_word_t> &s_axis, hls::stream<pex::out_w
     static ap_uint<32> cells = 0;
     static ap_uint<1> sticky = 0;
     const int n = n_cells;
-CELLS:
-    for (int c = 0; c < n; c++) {
-#pragma HLS PIPELINE II = 1
-#pragma HLS LOOP_TRIPCOUNT min = 256 max = 131072
-        const cell_word_t w = s_axis.read();
-        if (bool(w.last) != (c == n - 1)) sticky = 1;  // frame length disagrees with n_cells
-        power_acc_t acc = 0;
-        angle_t z[NCH];
+    // One channel per clock: a cell's five channels go through one squarer pair and one CORDIC
+    // in five consecutive iterations (8 DSP48E2 instead of 40 at one cell per clock).  The cell
+    // rate needed is 0.85 Mcells/s; one cell per five clocks at 204.8 MHz is 41 Mcells/s.
+    cell_word_t w;
+    power_acc_t acc = 0;
+    angle_t z[NCH];
 #pragma HLS ARRAY_PARTITION variable = z complete
-        for (int ch = 0; ch < NCH; ch++) {
-#pragma HLS UNROLL
-            const fdsp::acc_t re = ap_int<32>(w.data.range(64 * ch + 31, 64 * ch)).to_int64();
-            const fdsp::acc_t im = ap_int<32>(w.data.range(64 * ch + 63, 64 * ch + 32)).to_int64();
-            acc += power_acc_t(ap_uint<64>(re * re)) + power_acc_t(ap_uint<64>(im * im));
-            z[ch] = cordic_angle(re, im);
+    int c = 0, ch = 0;
+CELLS_X_CHANNELS:
+    for (int k = 0; k < n * NCH; k++) {
+#pragma HLS PIPELINE II = 1
+#pragma HLS LOOP_TRIPCOUNT min = 1280 max = 655360
+        if (ch == 0) {
+            w = s_axis.read();
+            if (bool(w.last) != (c == n - 1)) sticky = 1;  // frame length disagrees with n_cells
         }
+        const ap_uint<64> lane = w.data >> (64 * ch);  // channel ch's {im, re}: a 5:1 mux
+        const fdsp::acc_t re = ap_int<32>(lane.range(31, 0)).to_int64();
+        const fdsp::acc_t im = ap_int<32>(lane.range(63, 32)).to_int64();
+        const power_acc_t sq = power_acc_t(ap_uint<64>(re * re)) + power_acc_t(ap_uint<64>(im * im));
+        acc = (ch == 0) ? sq : power_acc_t(acc + sq);
+        z[ch] = cordic_angle(re, im);
+        if (ch < NCH - 1) {
+            ch++;
+            continue;
+        }
+        ch = 0;
         // q = rhe(acc / 2^POWER_SHIFT) < 2^50, then the nearest binary32
         const power_acc_t q0 = acc >> POWER_SHIFT;
         const ap_uint<POWER_SHIFT> r = acc.range(POWER_SHIFT - 1, 0);
@@ -94,6 +105,7 @@ CELLS:
         o.strb = -1;
         o.last = (c == n - 1);
         m_axis.write(o);
+        c++;
     }
     cells += n;
     cell_count = cells;

@@ -1,6 +1,6 @@
 // Phase extraction: per range-Doppler cell the channel power sum (binary32), the phases of
-// az1, az2, el1, el2 relative to ref and the ref channel's own phase, by CORDIC; one cell
-// (five channels) per clock, II = 1.  The output word is the DMA cell (PKT_CELL_BITS = 128).
+// az1, az2, el1, el2 relative to ref and the ref channel's own phase, by CORDIC; one channel
+// per clock (a cell every five clocks: one CORDIC and one squarer pair, time-shared).  The output word is the DMA cell (PKT_CELL_BITS = 128).
 // Golden model: host/mlbiradar/fabric/phase_extract.py (bit-exact).  atan ROM:
 // phase_extract_tables.h (generated).
 #ifndef PHASE_EXTRACT_H
