@@ -74,6 +74,21 @@ def test_herm_rotor_rate_on_synthetic_quadcopter(n, frames):
     assert ok >= 3
 
 
+def test_blind_rates_are_the_small_denominator_fractions_of_the_prf():
+    """The comb's teeth fold into few groups near f = PRF/q (q = 6 ... 11 in the prior
+    range): those rates are blind; ordinary rates (100 rev/s: f/PRF = 3/25) are not."""
+    cfg = RadarConfig(chirps_per_frame=256)
+    prf = 1.0 / cfg.pri_s
+    grid = herm.N_BLADES * np.arange(*herm.ROTOR_RATE_PRIOR_HZ, 0.1)
+    excl = herm.BODY_EXCLUSION_MPS / cfg.speed_resolution_mps / (256 * cfg.pri_s)
+    blind = herm.blind_rates(grid, prf, excl, herm.BLIND_GROUP_HZ)
+    for q in range(6, 12):
+        assert blind[np.argmin(np.abs(grid - prf / q))], q
+    for rot in (90.0, 100.0, 110.0, 130.0):
+        assert not blind[np.argmin(np.abs(grid - 2 * rot))], rot
+    assert 0.05 < blind.mean() < 0.15  # docs/mds.md: 11.9 %
+
+
 def test_herm_not_found_in_noise_and_clutter():
     cfg = RadarConfig(chirps_per_frame=256)
     for seed in range(4):

@@ -52,6 +52,7 @@ assumption).
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 from typing import List, Optional, Tuple
 
 import numpy as np
@@ -213,6 +214,14 @@ def blind_rates(flash_hz: np.ndarray, prf_hz: float, exclusion_hz: float, cell_h
     groups = np.where((n > 1) & (wrap <= cell_hz) & (groups > 1), groups - 1, groups)
     groups = np.where(n > 0, groups, 0)
     return (groups < BLIND_MIN_FRACTION * n) | (groups < BLIND_MIN_GROUPS)
+
+
+@lru_cache(maxsize=16)
+def _blind_on_grid(lo: float, hi: float, step_hz: float, prf_hz: float, exclusion_hz: float) -> np.ndarray:
+    """blind_rates on the estimator's rate grid, computed once per waveform (3 ms)."""
+    m = blind_rates(np.arange(lo, hi, step_hz), prf_hz, exclusion_hz, BLIND_GROUP_HZ)
+    m.setflags(write=False)
+    return m
 
 
 def _teeth(f: float, nb: int, binhz: float, excl: float):
@@ -398,7 +407,7 @@ def estimate(cfg: RadarConfig, x: np.ndarray, m: MdsMap, *, n_blades: int = N_BL
     sa = acf_comb_frames(flash_acf_frames(cfg, yb), grid, cfg.pri_s)
     zt = _z_rows(ss) + _z_rows(sa)  # (F, G)
     # blind rates carry no evidence (their comb samples only a few Doppler offsets)
-    blind = blind_rates(grid, 1.0 / cfg.pri_s, excl * binhz, BLIND_GROUP_HZ)
+    blind = _blind_on_grid(float(lo), float(hi), float(step_hz), 1.0 / cfg.pri_s, float(excl * binhz))
     zt[:, blind] = 0.0
     # 3. non-coherent integration along a drifting rate (track-before-detect)
     t = np.asarray(m.t_s, float)
