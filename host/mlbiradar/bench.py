@@ -99,37 +99,47 @@ class _Ctx:
 
 def host_chain(cfg: RadarConfig, products: Sequence[FrameProducts], repeats: int,
                stages: Sequence[str]) -> Dict[str, float]:
-    """Median seconds per frame of detect and of each stage (stages fed in time order)."""
+    """Median seconds per frame of detect and of each stage.
+
+    ``products`` are the frames of one flight, in time order.  Each repeat flies it again
+    as a new flight: fresh stages and a fresh online tracker, frame numbers from 0, so no
+    stateful part sees the targets jump back to where they were at the first frame (a
+    tracker fed the same frames over and over keeps the stale tracks of every pass
+    coasting beside the new ones: on the 64-chirp bench it held 7 confirmed tracks of 3
+    targets and cost 40 % more).  The detector is kept (it holds only per-configuration
+    tables and work arrays, as on the board).  Stages' end() runs once, on the last flight."""
     from .pipeline import Context, load_stage
     from .detect import Detector
     import tempfile
-    tmp = Path(tempfile.mkdtemp(prefix="mlbiradar-bench-"))
-    ctx = Context(cfg=cfg, out_dir=tmp)
-    ctx.detector = Detector(cfg)
-    objs = []
-    for spec in stages:
-        try:
-            st = load_stage(spec)(ctx)
-            st.begin(ctx)
-            objs.append((spec, st))
-        except Exception as e:  # a stage that cannot run headless is reported, not hidden
-            print(f"bench: stage {spec} skipped: {type(e).__name__}: {e}", file=sys.stderr)
-    times: Dict[str, List[float]] = {"detect": []}
-    for spec, _ in objs:
-        times[spec] = []
-    # TrackStage tracks offline in end(); on the board the tracker runs per frame, so time
-    # its online update too (the per-frame cost the board's ARM core pays)
-    online = None
-    if any(spec.endswith(":TrackStage") for spec, _ in objs):
-        from .tracking import Tracker
-        online = Tracker(cfg)
-        times["tracking (online update)"] = []
+    detector = Detector(cfg)
+    times: Dict[str, List[Tuple[float, float]]] = {"detect": []}
     n = cfg.chirps_per_frame
-    k = 0
+    ends: Dict[str, float] = {}
+    most = 0  # most confirmed tracks the online tracker held at once (3 targets fly)
     for rep in range(repeats):
-        for p in products:
+        tmp = Path(tempfile.mkdtemp(prefix="mlbiradar-bench-"))
+        ctx = Context(cfg=cfg, out_dir=tmp)
+        ctx.detector = detector
+        objs = []
+        for spec in stages:
+            try:
+                st = load_stage(spec)(ctx)
+                st.begin(ctx)
+                objs.append((spec, st))
+            except Exception as e:  # a stage that cannot run headless is reported, not hidden
+                if rep == 0:
+                    print(f"bench: stage {spec} skipped: {type(e).__name__}: {e}", file=sys.stderr)
+        for spec, _ in objs:
+            times.setdefault(spec, [])
+        # TrackStage tracks offline in end(); on the board the tracker runs per frame, so
+        # time its online update too (the per-frame cost the board's ARM core pays)
+        online = None
+        if any(spec.endswith(":TrackStage") for spec, _ in objs):
+            from .tracking import Tracker
+            online = Tracker(cfg)
+            times.setdefault("tracking (online update)", [])
+        for k, p in enumerate(products):
             q = dataclasses.replace(p, frame_index=k, first_chirp=k * n)
-            k += 1
             t0, c0 = time.perf_counter(), time.process_time()
             dets = ctx.detector.detect(q)
             times["detect"].append((time.perf_counter() - t0, time.process_time() - c0))
@@ -142,26 +152,29 @@ def host_chain(cfg: RadarConfig, products: Sequence[FrameProducts], repeats: int
                 t0, c0 = time.perf_counter(), time.process_time()
                 online.update(q.t_center_s(cfg.pri_s), dets)
                 times["tracking (online update)"].append((time.perf_counter() - t0, time.process_time() - c0))
+                most = max(most, len(online.confirmed()))
+        if rep == repeats - 1:
+            # a stage may defer work to end() (an offline re-pass, figures, the report
+            # section): timed once for the last flight, reported apart from the per-frame chain
+            for spec, st in objs:
+                t0 = time.perf_counter()
+                try:
+                    st.end(ctx)
+                except Exception as e:
+                    print(f"bench: {spec}.end failed: {type(e).__name__}: {e}", file=sys.stderr)
+                    continue
+                ends[spec] = time.perf_counter() - t0
     # wall-clock medians (what the budget is about) and CPU-time medians of this process
     # (all its threads): the CPU time is much less inflated when other work loads the machine
-    out = {name: statistics.median(w for w, _ in v) for name, v in times.items() if v}
+    out: Dict[str, Any] = {name: statistics.median(w for w, _ in v) for name, v in times.items() if v}
     out["total"] = sum(out.values())
     cpu = {name: statistics.median(c for _, c in v) for name, v in times.items() if v}
     cpu["total"] = sum(cpu.values())
     out["_cpu"] = cpu
-    # a stage may defer work to end() (an offline re-pass, figures, the report section):
-    # timed once for the k frames fed, reported apart from the per-frame chain
-    ends = {}
-    for spec, st in objs:
-        t0 = time.perf_counter()
-        try:
-            st.end(ctx)
-        except Exception as e:
-            print(f"bench: {spec}.end failed: {type(e).__name__}: {e}", file=sys.stderr)
-            continue
-        ends[spec] = time.perf_counter() - t0
     out["_end"] = ends
-    out["_frames"] = k
+    out["_frames"] = len(products)
+    out["_flights"] = repeats
+    out["_online_tracks"] = most
     return out
 
 
@@ -214,8 +227,9 @@ def run(quick: bool = False) -> Dict[str, Any]:
     for n in (64, 256):
         cfg = RadarConfig(chirps_per_frame=n)
         fab = FabricModel(cfg)
-        # distinct, time-consistent frames (the targets move on from frame to frame): the
-        # tracker then sees what it sees on a flight, not targets jumping back every few frames
+        # distinct, time-consistent frames (the targets move on from frame to frame): one
+        # flight, flown `reps` times by fresh stages (host_chain), so every part sees what it
+        # sees on a flight, never targets jumping back
         n_frames = 2 if quick else (40 if n == 64 else 12)
         raws = [synthetic_raw(cfg, i, rng) for i in range(n_frames)]
         prods, tf = [], []
@@ -252,9 +266,13 @@ def table(res: Dict[str, Any]) -> str:
             c = h["_cpu"].get(name, float("nan"))
             lines.append(f"| {n} | {label} | {v*1e3:.2f} | {c*1e3:.2f} | {fs*1e3:.1f} | {v/fs*100:.1f} % | "
                          f"{v/(fs/10)*100:.0f} % / {c/(fs/10)*100:.0f} % |")
+    flights = [f"{n} chirps: {h['_flights']} flights of {h['_frames']} frames, at most "
+               f"{h['_online_tracks']} confirmed online tracks" for n, h in res["host"].items() if "_flights" in h]
+    if flights:
+        lines += ["", "Frames: " + "; ".join(flights) + " (the synthetic frames carry 3 moving targets)."]
     if any(h.get("_end") for h in res["host"].values()):
         lines += ["", "Work the stages do once in `end()` (offline re-pass over the capture, figures, report "
-                  "section), not per frame; measured once after the frames above were fed:", "",
+                  "section), not per frame; measured once, at the end of the last flight:", "",
                   "| chirps | stage | end() (ms) | frames fed | if spread per frame (ms) |", "|---|---|---|---|---|"]
         for n, h in res["host"].items():
             for spec, v in h.get("_end", {}).items():
@@ -290,11 +308,13 @@ def write_doc(path: Path, text: str) -> None:
             "within a tenth here keeps up on the board.\n\n"
             "What is timed: the host chain on products that the fixed-point FabricModel made from "
             "synthetic frames (three moving point targets of -20 to -13 dBsm, two static reflectors, no leakage, "
-            "thermal noise; `bench.synthetic_raw`), a few distinct frames fed repeatedly with advancing "
-            "frame numbers.  A stage that defers its work to `end()` (the tracker runs over the whole "
-            "capture there) shows it in the `end()` table, not in the per-frame rows; on these repeated "
-            "frames the tracker sees unphysical jumps, so its own benchmark (stage owners' table) is the "
-            "better per-frame figure for tracking.\n\n")
+            "thermal noise; `bench.synthetic_raw`): one flight of distinct, time-consistent frames "
+            "(40 of 64 chirps, 12 of 256), flown several times, each time by fresh stages and a fresh "
+            "online tracker (`bench.host_chain`), so no part sees the targets jump back.  A stage that "
+            "defers its work to `end()` (the tracker runs over the whole capture there) shows it in "
+            "the `end()` table, not in the per-frame rows; the per-frame cost of tracking is the "
+            "tracker's online update row.  CPU time is this process's: less inflated than wall time "
+            "when other work loads the machine.\n\n")
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(head + text + "\n")
     os.replace(tmp, path)
