@@ -88,12 +88,14 @@ class IMMFilter:
         """IMM mixing and CV prediction by dt of a stack: X (K, M, 6), P (K, M, 6, 6),
         mu (K, M) -> predicted (X, P, mu)."""
         T, F, Q = self._step(dt)
+        K, M = mu.shape
         c = np.maximum(mu @ T, 1e-12)  # predicted model probabilities
-        # mixing: w[k, i, j] = P(model i before | model j now)
-        w = (T[None] * mu[:, :, None]) / c[:, None, :]
-        x0 = np.einsum("kij,kil->kjl", w, X)  # (K, M, 6)
+        # mixing: wt[k, j, i] = P(model i before | model j now)
+        wt = (T[None] * mu[:, :, None] / c[:, None, :]).swapaxes(1, 2)
+        x0 = wt @ X  # (K, M, 6)
         D = X[:, None, :, :] - x0[:, :, None, :]  # D[k, j, i] = x_i - x0_j
-        P0 = np.einsum("kij,kilm->kjlm", w, P) + np.einsum("kij,kjil,kjim->kjlm", w, D, D)
+        P0 = (wt @ P.reshape(K, M, NX * NX)).reshape(K, M, NX, NX) \
+            + (D * wt[:, :, :, None]).swapaxes(-1, -2) @ D
         xp = x0 @ F.T
         Pp = F @ P0 @ F.T + Q  # every model is CV: one F, a Q per model
         return xp, 0.5 * (Pp + Pp.swapaxes(-1, -2)), c

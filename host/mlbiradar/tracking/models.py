@@ -105,6 +105,7 @@ class RadarMeasurementModel:
         self.p = params
         self.ref = np.asarray(cfg.rx_positions_m[0], dtype=float)
         self.tx = np.asarray(cfg.tx_position_m, dtype=float)
+        self._ref_tx = np.stack([self.ref, self.tx])
         self.v_un = float(cfg.unambiguous_speed_mps)
         lam = cfg.wavelength_m
         h = lam / 2
@@ -154,35 +155,34 @@ class RadarMeasurementModel:
 
     def linearise_many(self, X: np.ndarray, jacobian: bool = True):
         """(h(X) (K, 4), Jacobians (K, 4, 6) or None) of a stack of states X (K, 6): the
-        formulas of function and jacobian, sharing their intermediate terms."""
+        formulas of function and jacobian, sharing their intermediate terms, with the two
+        antennas (reference, TX) stacked so that each term is one array operation."""
         p, v = X[:, :3], X[:, 3:]
-        a = p - self.ref
-        b = p - self.tx
-        da = np.sqrt(np.einsum("ki,ki->k", a, a))[:, None]
-        db = np.sqrt(np.einsum("ki,ki->k", b, b))[:, None]
-        ua, ub = a / da, b / db
-        g = 0.5 * (ua + ub)  # d range / d p = d radial velocity / d v
+        AB = p[:, None, :] - self._ref_tx  # (K, 2, 3): from the reference, from the TX
+        dd = np.sqrt(np.einsum("kai,kai->ka", AB, AB))  # (K, 2): da, db
+        U = AB / dd[:, :, None]  # unit vectors ua, ub
+        g = 0.5 * U.sum(axis=1)  # d range / d p = d radial velocity / d v
+        a, da = AB[:, 0], dd[:, 0]
         z = np.empty((len(X), NZ))
-        z[:, I_R] = 0.5 * (da[:, 0] + db[:, 0])
+        z[:, I_R] = 0.5 * dd.sum(axis=1)
         z[:, I_AZ] = np.arctan2(a[:, 0], a[:, 1])
-        z[:, I_EL] = np.arcsin(np.clip(a[:, 2] / da[:, 0], -1.0, 1.0))
+        z[:, I_EL] = np.arcsin(np.clip(a[:, 2] / da, -1.0, 1.0))
         z[:, I_RD] = np.einsum("ki,ki->k", g, v)
         if not jacobian:
             return z, None
         H = np.zeros((len(X), NZ, NX))
         H[:, I_R, :3] = g
-        rho2 = a[:, 0] ** 2 + a[:, 1] ** 2
+        H[:, I_RD, 3:] = g
+        rho2 = np.einsum("ki,ki->k", a[:, :2], a[:, :2])
         H[:, I_AZ, 0] = a[:, 1] / rho2
         H[:, I_AZ, 1] = -a[:, 0] / rho2
         # d asin(z/d)/dp = (e_z d - z u) / (d * rho)
-        el = -a[:, 2:3] * ua
-        el[:, 2] += da[:, 0]
-        H[:, I_EL, :3] = el / (da * np.sqrt(rho2)[:, None])
-        # d(u.v)/dp = (v - u (u.v)) / d
-        uav = np.einsum("ki,ki->k", ua, v)[:, None]
-        ubv = np.einsum("ki,ki->k", ub, v)[:, None]
-        H[:, I_RD, :3] = 0.5 * ((v - ua * uav) / da + (v - ub * ubv) / db)
-        H[:, I_RD, 3:] = g
+        el = -a[:, 2:3] * U[:, 0]
+        el[:, 2] += da
+        H[:, I_EL, :3] = el / (da * np.sqrt(rho2))[:, None]
+        # d(u.v)/dp = (v - u (u.v)) / d, for both paths
+        uv = np.einsum("kai,ki->ka", U, v)
+        H[:, I_RD, :3] = 0.5 * ((v[:, None, :] - U * uv[:, :, None]) / dd[:, :, None]).sum(axis=1)
         return z, H
 
     def residual(self, z: np.ndarray, zp: np.ndarray) -> np.ndarray:

@@ -275,6 +275,10 @@ class Tracker:
         conf = [t for t in self.tracks if t.status == CONFIRMED]
         if len(conf) < 2:
             return {}
+        if all(t.uid in assigned for t in conf):  # nobody starves (most frames)
+            for t in conf:
+                t.share_since = None
+            return {}
         pred = {t.uid: t.prediction() for t in conf}
         hz = {u: self.mm.function(x)[[0, 3]] for u, (x, _) in pred.items()}
         rd_use = np.zeros(4, dtype=bool)
@@ -332,8 +336,8 @@ class Tracker:
         return rows
 
     def _row(self, t_s: float, track_id: int, x: np.ndarray) -> Dict[str, float]:
-        a = x[:3] - self.mm.ref
-        rng = float(np.linalg.norm(a))
+        a = (x[:3] - self.mm.ref).tolist()
+        rng = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
         return {
             "t_s": t_s, "track_id": track_id,
             "x_m": float(x[0]), "y_m": float(x[1]), "z_m": float(x[2]),
