@@ -26,6 +26,7 @@ from scipy.stats import chi2
 from .models import I_AZ, I_EL, I_R, I_RD, NZ, Measurement, RadarMeasurementModel
 
 INFEASIBLE = 1e9  #: cost of a pair outside the gate
+_DIAG4 = np.arange(NZ)
 
 
 class MeasurementBatch:
@@ -145,18 +146,22 @@ class Hypothesiser:
         ki, mi = np.nonzero(near)
         if len(ki) == 0:
             return cost, use
-        S = HPH[ki] + batch.r[mi, :, None] * np.eye(NZ)[None]  # (k, 4, 4)
+        S = HPH[ki]  # (k, 4, 4), + R (diagonal):
+        S[:, _DIAG4, _DIAG4] += batch.r[mi]
         pm = mask[ki, mi]
         Y = np.where(pm, Y1[ki, mi], 0.0)
         _, logdet = np.linalg.slogdet(S)
         codes = pm @ (1 << np.arange(NZ))
         pen = penalty[ki, mi]
         af = allow_fallback[ki]
-        for code in np.unique(codes):
+        for code in np.unique(codes).tolist():
             sel = np.flatnonzero(codes == code)
             pat = pm[sel[0]]
             idx = np.flatnonzero(pat)
-            d2 = _mahalanobis(S[sel][:, idx][:, :, idx], Y[sel][:, idx])
+            Ss, Ys = (S, Y) if len(sel) == len(codes) else (S[sel], Y[sel])
+            if len(idx) < NZ:
+                Ss, Ys = Ss[:, idx][:, :, idx], Ys[:, idx]
+            d2 = _mahalanobis(Ss, Ys)
             ok = d2 <= self.gate[len(idx)]
             good = sel[ok]
             cost[ki[good], mi[good]] = d2[ok] + (NZ - len(idx)) + logdet[good] + pen[good]

@@ -14,9 +14,11 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .models import NX, ConstantVelocity, Measurement, RadarMeasurementModel, markov_matrix
+from .models import NX, NZ, ConstantVelocity, Measurement, RadarMeasurementModel, markov_matrix
 
 _LOG2PI = math.log(2 * math.pi)
+_EYE6 = np.eye(NX)
+_DIAG = {k: np.arange(k) for k in range(1, NZ + 1)}  #: diagonal indices of a k x k matrix
 
 
 @dataclass
@@ -138,24 +140,29 @@ class IMMFilter:
         n = K * M
         x = X.reshape(n, NX)
         Pf = P.reshape(n, NX, NX)
-        zr = np.repeat(z, M, axis=0)
+        d = len(idx)
+        full = d == NZ
         zp, H = self.mm.linearise_many(x)
-        H = H[:, idx]  # (n, d, 6)
-        y = self.mm.residual(zr, zp)[:, idx]
-        R = np.repeat(r[:, idx], M, axis=0)[:, :, None] * np.eye(len(idx))
-        Ht = H.swapaxes(1, 2)
-        PHt = Pf @ Ht
-        S = H @ PHt + R
+        y = self.mm.residual(np.repeat(z, M, axis=0), zp)
+        rr = np.repeat(r, M, axis=0)
+        if not full:  # the components used (a detection without angles, a fallback)
+            H, y, rr = H[:, idx], y[:, idx], rr[:, idx]
+        PHt = Pf @ H.swapaxes(1, 2)
+        S = H @ PHt
+        diag = _DIAG[d]
+        S[:, diag, diag] += rr  # + R (diagonal)
         # S is at most 4 x 4: one explicit inverse is cheaper than three LAPACK solves
         # (per-call overhead dominates at this size, here and on the A53)
         Si = np.linalg.inv(S)
         Kg = PHt @ Si
         _, logdet = np.linalg.slogdet(S)
-        q = np.einsum("ni,nij,nj->n", y, Si, y)
-        logl = (-0.5 * q - 0.5 * logdet - 0.5 * len(idx) * _LOG2PI).reshape(K, M)
-        xs = x + (Kg @ y[:, :, None])[:, :, 0]
-        A = np.eye(NX) - Kg @ H
-        Pj = A @ Pf @ A.swapaxes(1, 2) + Kg @ R @ Kg.swapaxes(1, 2)  # Joseph form: stays symmetric positive
+        Siy = (Si @ y[:, :, None])[:, :, 0]
+        q = np.einsum("ni,ni->n", y, Siy)
+        logl = (-0.5 * q - 0.5 * logdet - 0.5 * d * _LOG2PI).reshape(K, M)
+        xs = x + np.einsum("nij,nj->ni", Kg, y)
+        A = _EYE6 - Kg @ H
+        # Joseph form (stays symmetric positive); K R K^T with R diagonal
+        Pj = A @ Pf @ A.swapaxes(1, 2) + (Kg * rr[:, None, :]) @ Kg.swapaxes(1, 2)
         Ps = 0.5 * (Pj + Pj.swapaxes(1, 2))
         lmax = logl.max(axis=1)
         lw = np.exp(logl - lmax[:, None]) * mu
