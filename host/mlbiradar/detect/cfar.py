@@ -158,16 +158,18 @@ def _sliding_sums(x: np.ndarray, widths: Sequence[Tuple[int, int]], step: int, n
         parts.append(dst)
         width *= 2
     for (o, w), out in zip(widths, outs):
-        first = True
+        pieces = []
         for k in range(len(parts) - 1, -1, -1):  # largest blocks first: the same sums in any order
             if w >> k & 1:
-                piece = parts[k][o:o + n_out]
-                if first:
-                    np.copyto(out[:n_out], piece)
-                    first = False
-                else:
-                    np.add(out[:n_out], piece, out=out[:n_out])
+                pieces.append(parts[k][o:o + n_out])
                 o += (1 << k) * step
+        dst = out[:n_out]
+        if len(pieces) == 1:
+            np.copyto(dst, pieces[0])
+        else:
+            np.add(pieces[0], pieces[1], out=dst)
+            for piece in pieces[2:]:
+                np.add(dst, piece, out=dst)
 
 
 class _TrainSum:
