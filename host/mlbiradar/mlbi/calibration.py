@@ -40,6 +40,7 @@ from ..config import RadarConfig
 from ..errors import InputError, read_json
 from ..types import Detection
 from .geometry import ArrayGeometry, xyz_to_azel, wrap
+from .estimator import phase_covariance
 from .phase import channel_snr, detection_phases
 
 FORMAT = "mlbiradar-angle-calibration"
@@ -49,6 +50,13 @@ MIN_DETECTIONS = 20
 JACKKNIFE_BLOCKS = 5
 CARRIER_REL_TOL = 1e-9
 POSITION_TOL_M = 1e-4
+#: chi^2 (4 degrees of freedom) above which a detection is an outlier of the offset fit (p = 1e-3)
+OUTLIER_CHI2 = 18.47
+#: candidate standard deviations (m) of the reference-position error per axis (GNSS noise, or
+#: the drone's wander about the fitted boresight line), chosen by likelihood: 0, 1 cm ... 10 m
+POS_SIGMA_GRID_M = np.r_[0.0, np.logspace(-2, 1, 19)]
+#: wander assumed when weighting the boresight-line fit itself (refined by the offset fit)
+LINE_WANDER_M = 0.3
 
 
 @dataclass
@@ -65,6 +73,8 @@ class Calibration:
     zero_angle_sigma_deg: Dict[str, float] = field(default_factory=dict)
     dispersion: List[Dict[str, float]] = field(default_factory=list)
     source: Dict[str, Any] = field(default_factory=dict)
+    #: (4, 4) covariance of the aux offsets (az1, az2, el1, el2), or None (not estimated)
+    phase_offset_cov_rad2: Optional[np.ndarray] = None
 
     @classmethod
     def identity(cls, cfg: RadarConfig) -> "Calibration":
@@ -90,7 +100,8 @@ class Calibration:
             "zero_angle_sigma_deg": self.zero_angle_sigma_deg,
             "dispersion": self.dispersion,
             "source": self.source,
-        }
+        } | ({} if self.phase_offset_cov_rad2 is None else
+             {"phase_offset_cov_rad2": [[float(v) for v in row] for row in self.phase_offset_cov_rad2]})
 
     def save(self, path) -> None:
         """Write atomically (temp file in the same folder, then rename)."""
@@ -159,10 +170,16 @@ def load_calibration(path, cfg: RadarConfig) -> Calibration:
                 raise InputError(path, f"{key}.{n}", "must be finite" + (" and > 0" if positive else ""), value=v[n])
         return out
 
+    cov = d.get("phase_offset_cov_rad2")
+    if cov is not None:
+        if not _is_matrix(cov, 4, 4):
+            raise InputError(path, "phase_offset_cov_rad2", "must be a finite 4 x 4 matrix (az1, az2, el1, el2)",
+                             value=cov)
+        cov = np.asarray(cov, float)
     return Calibration(tuple(names), carrier, pos.tolist(), list(tx), per("phase_offset_rad", 0.0),
                        per("phase_offset_sigma_rad", 0.0), per("gain", 1.0, positive=True),
                        per("gain_sigma", 0.0), d.get("zero_angle_deg", {}), d.get("zero_angle_sigma_deg", {}),
-                       d.get("dispersion", []), d.get("source", {}))
+                       d.get("dispersion", []), d.get("source", {}), cov)
 
 
 def _is_matrix(v, rows, cols) -> bool:
@@ -174,19 +191,76 @@ def _is_matrix(v, rows, cols) -> bool:
 
 
 # --- estimation ------------------------------------------------------------------------------
-def _circ_fit(res: np.ndarray, wts: np.ndarray, sig: np.ndarray):
-    """SNR-weighted circular mean with 3.5-sigma rejection; (beta, se, kept mask)."""
-    keep = np.isfinite(res)
-    beta = 0.0
-    for _ in range(3):
-        z = np.sum(wts[keep] * np.exp(1j * res[keep]))
-        beta = float(np.angle(z))
-        dev = np.abs(wrap(res - beta))
-        keep = np.isfinite(res) & (dev <= np.maximum(3.5 * sig, 0.05))
-    dev = wrap(res[keep] - beta)
-    n = int(keep.sum())
-    se = float(np.sqrt(np.sum(wts[keep] ** 2 * dev ** 2)) / np.sum(wts[keep])) if n > 1 else float("nan")
-    return beta, se, keep
+def _position_cov(geom: ArrayGeometry, R: np.ndarray, sx: float, sz: float) -> np.ndarray:
+    """(N, 4, 4) phase covariance that a lateral (x, sx) and vertical (z, sz) error of the
+    reference position at range R gives: du = dx / R moves the four phases by A[:, 0] du, so
+    the error is fully correlated between the two channels of a pair and grows as 1/R (GNSS
+    noise, or the drone's wander about a fitted line)."""
+    a, b = geom.design[:, 0], geom.design[:, 1]
+    ia = (sx / R) ** 2
+    ib = (sz / R) ** 2
+    return ia[:, None, None] * np.outer(a, a) + ib[:, None, None] * np.outer(b, b)
+
+
+def _gls(r: np.ndarray, S: np.ndarray):
+    """GLS mean of r (N, 4) with per-row covariances S (..., N, 4, 4): (beta (..., 4),
+    C (..., 4, 4), chi2 per row (..., N), -2 log-likelihood (...))."""
+    W = np.linalg.inv(S)
+    C = np.linalg.inv(W.sum(-3))
+    b = np.einsum("...ij,...j->...i", C, np.einsum("...nij,nj->...i", W, r))
+    e = r - b[..., None, :]
+    z = np.einsum("...ni,...nij,...nj->...n", e, W, e)
+    nll = z.sum(-1) + np.linalg.slogdet(S)[1].sum(-1)
+    return b, C, z, nll
+
+
+def _fit_offsets(res: np.ndarray, rho: np.ndarray, R: np.ndarray, geom: ArrayGeometry,
+                 use: np.ndarray):
+    """Offsets of the four aux channels from per-detection residuals res (N, 4) (measured
+    minus predicted phase, wrapped): a GLS mean whose per-detection covariance is the
+    thermal one of the five channel SNRs rho (N, 5) -- including the reference channel
+    shared by all four differences (estimator.phase_covariance) -- plus the position-error
+    term of _position_cov, whose two standard deviations are estimated from the data (profile
+    likelihood over POS_SIGMA_GRID_M).  Iterated: unwrap next to the estimate, re-fit,
+    reject detections with chi^2 (4 dof) > OUTLIER_CHI2.  The weights matter: a 40 dB look
+    has a phase error 100 x smaller than a 0 dB one, so weighting by SNR (not by the
+    coherence rho / (1 + rho), which is ~1 for every detection) is what makes the estimate
+    as good as the data allow.  Returns (beta (4,), covariance (4, 4) scaled by the Birge
+    ratio when the scatter exceeds the model, kept mask, (sigma_x, sigma_z) m, chi2/dof)."""
+    keep = use & np.all(np.isfinite(res), axis=1)
+    Sth = phase_covariance(rho)
+    w = 1.0 / np.einsum("nii->ni", Sth)
+    z0 = np.sum(np.where(keep[:, None], w * np.exp(1j * np.where(keep[:, None], res, 0.0)), 0), axis=0)
+    beta = np.angle(z0)
+    grid = POS_SIGMA_GRID_M
+    sxz = (0.0, 0.0)
+    C = np.full((4, 4), np.nan)
+    chi2dof = float("nan")
+    for _ in range(4):
+        if keep.sum() < MIN_DETECTIONS // 2:
+            break
+        r = wrap(res[keep] - beta) + beta
+        Rk, Sk = R[keep], Sth[keep]
+        best = None
+        for sx in grid:
+            S = Sk[None] + np.stack([_position_cov(geom, Rk, sx, sz) for sz in grid])
+            b, Cg, z, nll = _gls(r, S)
+            j = int(np.argmin(nll))
+            if best is None or nll[j] < best[0]:
+                best = (float(nll[j]), (float(sx), float(grid[j])))
+        sxz = best[1]
+        S_all = Sth + _position_cov(geom, R, *sxz)
+        b, C, _, _ = _gls(r, S_all[keep])
+        beta = wrap(b)
+        e = wrap(res - beta)
+        z = np.einsum("ni,nij,nj->n", e, np.linalg.inv(S_all), e)
+        new = use & np.all(np.isfinite(res), axis=1) & (z <= OUTLIER_CHI2)
+        dof = 4 * int(keep.sum()) - 4
+        chi2dof = float(z[keep].sum() / max(dof, 1))
+        if np.array_equal(new, keep):
+            break
+        keep = new
+    return beta, C * max(1.0, chi2dof), keep, sxz, chi2dof
 
 
 def _circ_mean_rows(a: np.ndarray) -> np.ndarray:
@@ -194,12 +268,14 @@ def _circ_mean_rows(a: np.ndarray) -> np.ndarray:
 
 
 def _coherence_line(geom, phi, wts, R, rows, axis, grid):
-    """Best offset (x0 or z0) of a boresight-parallel line for the channels `rows`."""
+    """Best offset (x0 or z0) of a boresight-parallel line for the channels `rows`:
+    maximises sum over channels |sum_d wts_d exp(j (phi - psi(line)))|, which for von Mises
+    phase errors with concentration wts is the likelihood with the offsets profiled out."""
     best, best_c = 0.0, -1.0
     for off in grid:
         p = _line_points(R, off, axis)
         pred = geom.exact_phase(p)[:, rows]
-        c = sum(abs(np.nansum(wts * np.exp(1j * (phi[:, r] - pred[:, i])))) for i, r in enumerate(rows))
+        c = sum(abs(np.nansum(wts[:, i] * np.exp(1j * (phi[:, r] - pred[:, i])))) for i, r in enumerate(rows))
         if c > best_c:
             best, best_c = float(off), c
     return best
@@ -210,6 +286,22 @@ def _line_points(R, off, axis):
     p[:, axis] = off
     p[:, 1] = np.sqrt(np.clip(R ** 2 - off ** 2, 1.0, None))
     return p
+
+
+def _gains(ok, snr, chans):
+    """Channel gains from the power of well-detected points (noise power removed)."""
+    gain = np.ones(5)
+    gain_se = np.zeros(5)
+    hi = ok & (snr >= GAIN_MIN_SNR_DB) & np.all(np.isfinite(chans), axis=1)
+    if hi.sum() >= 5:
+        p = np.abs(chans[hi]) ** 2
+        noise = p.mean(axis=1, keepdims=True) / (1 + channel_snr(snr[hi])[:, :1])
+        sig_p = np.clip(p - noise, 1e-30, None)
+        for c in range(1, 5):
+            gain[c] = math.sqrt(np.sum(sig_p[:, c]) / np.sum(sig_p[:, 0]))
+            lr = 0.5 * np.log(sig_p[:, c] / sig_p[:, 0])
+            gain_se[c] = gain[c] * float(np.std(lr) / math.sqrt(len(lr)))
+    return gain, gain_se
 
 
 def estimate_calibration(dets: Sequence[Detection], cfg: RadarConfig, gnss=None,
@@ -239,9 +331,6 @@ def estimate_calibration(dets: Sequence[Detection], cfg: RadarConfig, gnss=None,
     comb = np.array([d.extra.get("mainlobe_channels", np.full(5, np.nan + 0j)) for d in dets])
     mg = np.array([d.extra.get("mainlobe_gain", 1.0) if "mainlobe_channels" in d.extra else 1.0 for d in dets])
     phi, chans = detection_phases(dets, channels=comb)
-    rho = channel_snr(snr)[:, 0] * mg
-    sig = np.sqrt(1 / rho)  # std of one phase difference (two channels)
-    wts = rho / (1 + rho)
     info: Dict[str, Any] = dict(source or {})
     if gnss is not None:
         tid, pos = match_detections(gnss, t, R, gate_m=max(10.0, 4 * cfg.range_resolution_m))
@@ -253,9 +342,14 @@ def estimate_calibration(dets: Sequence[Detection], cfg: RadarConfig, gnss=None,
         ids, cnt = np.unique(tid[ok], return_counts=True)
         ok &= tid == ids[np.argmax(cnt)]
         info.update(method="gnss", target_id=int(ids[np.argmax(cnt)]))
-        ref_pos = pos
     else:
         ok = np.ones(len(dets), bool)
+    # gains first: they set the per-channel SNRs that weight the phase fit
+    gain, gain_se = _gains(ok, snr, chans)
+    rho = channel_snr(snr, gain) * mg[:, None]  # (N, 5)
+    if gnss is not None:
+        ref_pos = pos
+    else:
         # rough 1/R fit of the line's offsets: grids fine enough that the long baseline's
         # phase moves < 0.3 rad between neighbours at the nearest range
         rmin = max(np.percentile(R, 2), 10.0)
@@ -263,12 +357,17 @@ def estimate_calibration(dets: Sequence[Detection], cfg: RadarConfig, gnss=None,
         step = 0.3 * rmin / (geom.k * np.max(np.abs(geom.positions_m)))
         grid = np.arange(-lim, lim + step, step)
         fine = np.linspace(-step, step, 41)
+        # line-fit weights: inverse variance of each channel's phase, thermal plus what a
+        # wander of LINE_WANDER_M about the line does at that range
+        var = np.einsum("nii->ni", phase_covariance(rho)) + np.einsum(
+            "nii->ni", _position_cov(geom, R, LINE_WANDER_M, LINE_WANDER_M))
+        lw = 1.0 / var
 
         def fit_line(sel):
-            x0 = _coherence_line(geom, phi[sel], wts[sel], R[sel], [0, 1], 0, grid)
-            z0 = _coherence_line(geom, phi[sel], wts[sel], R[sel], [2, 3], 2, grid)
-            x0 = _coherence_line(geom, phi[sel], wts[sel], R[sel], [0, 1], 0, x0 + fine)
-            z0 = _coherence_line(geom, phi[sel], wts[sel], R[sel], [2, 3], 2, z0 + fine)
+            x0 = _coherence_line(geom, phi[sel], lw[sel][:, :2], R[sel], [0, 1], 0, grid)
+            z0 = _coherence_line(geom, phi[sel], lw[sel][:, 2:], R[sel], [2, 3], 2, grid)
+            x0 = _coherence_line(geom, phi[sel], lw[sel][:, :2], R[sel], [0, 1], 0, x0 + fine)
+            z0 = _coherence_line(geom, phi[sel], lw[sel][:, 2:], R[sel], [2, 3], 2, z0 + fine)
             pos = np.zeros((len(R), 3))
             pos[:, 0], pos[:, 2] = x0, z0
             pos[:, 1] = np.sqrt(np.clip(R ** 2 - x0 ** 2 - z0 ** 2, 1.0, None))
@@ -284,38 +383,25 @@ def estimate_calibration(dets: Sequence[Detection], cfg: RadarConfig, gnss=None,
             sel = np.ones(len(R), bool)
             sel[b] = False
             _, _, pos_j = fit_line(sel)
-            pr = geom.exact_phase(pos_j)
-            jack.append([_circ_fit(np.where(sel, wrap(phi[:, i] - pr[:, i]), np.nan), wts, sig)[0]
-                         for i in range(4)])
+            jack.append(_fit_offsets(wrap(phi - geom.exact_phase(pos_j)), rho, R, geom, sel)[0])
         jack = np.array(jack)
         dev = wrap(jack - _circ_mean_rows(jack))
         n_b = len(blocks)
-        jack_se = np.sqrt((n_b - 1) / n_b * np.sum(dev ** 2, axis=0))
-    pred = geom.exact_phase(ref_pos)
-    beta = np.zeros(5)
-    beta_se = np.zeros(5)
-    keep_all = ok.copy()
-    for i in range(4):
-        res = np.where(ok, wrap(phi[:, i] - pred[:, i]), np.nan)
-        beta[i + 1], beta_se[i + 1], keep = _circ_fit(res, wts, sig)
-        keep_all &= keep
-    if gnss is None:
-        beta_se[1:] = np.maximum(beta_se[1:], jack_se)
-    # gains from the power of well-detected points (noise power removed)
-    gain = np.ones(5)
-    gain_se = np.zeros(5)
-    hi = ok & (snr >= GAIN_MIN_SNR_DB) & np.all(np.isfinite(chans), axis=1)
-    if hi.sum() >= 5:
-        p = np.abs(chans[hi]) ** 2
-        noise = p.mean(axis=1, keepdims=True) / (1 + channel_snr(snr[hi])[:, :1])
-        sig_p = np.clip(p - noise, 1e-30, None)
-        for c in range(1, 5):
-            gain[c] = math.sqrt(np.sum(sig_p[:, c]) / np.sum(sig_p[:, 0]))
-            lr = 0.5 * np.log(sig_p[:, c] / sig_p[:, 0])
-            gain_se[c] = gain[c] * float(np.std(lr) / math.sqrt(len(lr)))
-    info.update(n_detections=len(dets), n_used=int(keep_all.sum()))
+        jack_cov = (n_b - 1) / n_b * dev.T @ dev
+    res = wrap(phi - geom.exact_phase(ref_pos))
+    b, cov, keep_all, sxz, chi2dof = _fit_offsets(res, rho, R, geom, ok)
+    if gnss is None and np.all(np.isfinite(cov)):
+        # the larger of the two, channel by channel (the jackknife holds the line's error)
+        s = np.sqrt(np.maximum(np.diag(cov), np.diag(jack_cov)))
+        sd = np.sqrt(np.diag(cov))
+        cov = cov / np.outer(sd, sd) * np.outer(s, s)
+    beta = np.r_[0.0, b]
+    beta_se = np.r_[0.0, np.sqrt(np.diag(cov))]
+    info.update(n_detections=len(dets), n_used=int(keep_all.sum()),
+                position_sigma_m=[float(sxz[0]), float(sxz[1])], fit_chi2_per_dof=chi2dof)
     cal = Calibration(tuple(cfg.channel_names), cfg.carrier_hz, [list(p) for p in cfg.rx_positions_m],
                       list(cfg.tx_position_m), beta, beta_se, gain, gain_se, source=info)
+    cal.phase_offset_cov_rad2 = cov
     _fill_residuals(cal, dets, cfg, ref_pos, keep_all)
     return cal
 
