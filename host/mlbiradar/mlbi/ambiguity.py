@@ -24,6 +24,7 @@ stage runs before the tracker), see :func:`build_sequences`.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import List, Optional
 
@@ -48,11 +49,18 @@ ANGLE_SCALE = 0.05
 
 
 def transition_cost(uw_prev, s2_prev, uw_cur, s2_cur, dt, range_m) -> np.ndarray:
-    """(Kp, Kc) first-order (speed) costs between candidate sets."""
-    d2 = np.sum((uw_prev[:, None, :] - uw_cur[None, :, :]) ** 2, axis=-1)
+    """(Kp, Kc) first-order (speed) costs between candidate sets (s2_*: scalars or (K,)).
+    Per-component arithmetic on 2-D arrays: the same operations, in the same order, as a
+    sum over a trailing axis of length 2, without its reduction overhead (the per-frame path)."""
+    dx = uw_prev[:, None, 0] - uw_cur[None, :, 0]
+    dy = uw_prev[:, None, 1] - uw_cur[None, :, 1]
+    d2 = dx * dx
+    d2 += dy * dy
     q = V_LAT_MAX_MPS * abs(dt) / max(range_m, 1.0)
-    var = s2_prev[:, None] + s2_cur[None, :] + q * q
-    return np.minimum(d2 / (2 * var), TRANSITION_CAP)
+    s2_prev, s2_cur = np.asarray(s2_prev, float), np.asarray(s2_cur, float)
+    var = (s2_prev[:, None] if s2_prev.ndim else s2_prev) + (s2_cur[None, :] if s2_cur.ndim else s2_cur) + q * q
+    d2 /= 2 * var
+    return np.minimum(d2, TRANSITION_CAP, out=d2)
 
 
 def acceleration_cost(uw2, s2_2, uw1, s2_1, uw0, s2_0, dt1, dt0, range_m) -> np.ndarray:
@@ -62,11 +70,16 @@ def acceleration_cost(uw2, s2_2, uw1, s2_1, uw0, s2_0, dt1, dt0, range_m) -> np.
     dt0 = t - (t-1).  Frames of a sparse campaign are seconds apart, where the speed bound
     alone is too loose to reject a neighbouring line and the smoothness of the motion is not."""
     g = dt0 / dt1
-    pred = uw1[None, :, :] + g * (uw1[None, :, :] - uw2[:, None, :])  # (K2, K1, 2)
-    d2 = np.sum((uw0[None, None, :, :] - pred[:, :, None, :]) ** 2, axis=-1)
+    px = uw1[None, :, 0] + g * (uw1[None, :, 0] - uw2[:, None, 0])  # (K2, K1) prediction
+    py = uw1[None, :, 1] + g * (uw1[None, :, 1] - uw2[:, None, 1])
+    dx = uw0[None, None, :, 0] - px[:, :, None]
+    dy = uw0[None, None, :, 1] - py[:, :, None]
+    d2 = dx * dx
+    d2 += dy * dy
     acc = A_LAT_MAX_MPS2 * dt0 * (dt0 + dt1) / 2 / max(range_m, 1.0)
     var = s2_0 + (1 + g) ** 2 * s2_1 + g * g * s2_2 + acc * acc
-    return np.minimum(d2 / (2 * var), TRANSITION_CAP)
+    d2 /= 2 * var
+    return np.minimum(d2, TRANSITION_CAP, out=d2)
 
 
 class PathState:
@@ -90,11 +103,16 @@ class PathState:
 
     def step(self, cost, uw, s2, t, r) -> int:
         cost = np.asarray(cost, float)
-        best = float(np.min(cost)) if np.any(np.isfinite(cost)) else 0.0
+        best = float(cost.min())
+        if not math.isfinite(best):
+            best = 0.0
         act = np.flatnonzero(cost <= best + PRUNE_DELTA)
         if len(act) == 0:
             act = np.array([int(np.argmin(cost))])
-        em = np.where(np.isfinite(cost[act]), cost[act] / 2, 1e9)
+        ca = cost[act]
+        em = ca / 2
+        if not np.isfinite(ca).all():
+            em = np.where(np.isfinite(ca), em, 1e9)
         uw = np.asarray(uw, float)[act]
         K = len(em)
         if self.delta is None:
@@ -103,7 +121,7 @@ class PathState:
             choice = int(np.argmin(em))
         else:
             dt0 = t - self.t[-1]
-            v = transition_cost(self.uw[-1], np.full(len(self.uw[-1]), self.s2[-1]), uw, np.full(K, s2), dt0, r)
+            v = transition_cost(self.uw[-1], self.s2[-1], uw, s2, dt0, r)
             if self.delta.ndim == 1:  # second step: (K1,) -> (K1, K0)
                 new = self.delta[:, None] + v + em[None, :]
                 bp = None
@@ -112,11 +130,15 @@ class PathState:
                 use_acc = dt1 > 0 and dt0 / dt1 <= MAX_EXTRAPOLATION
                 tot = self.delta[:, :, None] + v[None, :, :]  # (K2, K1, K0)
                 if use_acc:
-                    tot = tot + acceleration_cost(self.uw[-2], self.s2[-2], self.uw[-1], self.s2[-1],
-                                                  uw, s2, dt1, dt0, r)
-                bp = np.argmin(tot, axis=0)  # (K1, K0): best k2
-                new = np.take_along_axis(tot, bp[None], 0)[0] + em[None, :]
-            new = new - new.min()  # only differences matter
+                    tot += acceleration_cost(self.uw[-2], self.s2[-2], self.uw[-1], self.s2[-1],
+                                             uw, s2, dt1, dt0, r)
+                if self.keep_back:
+                    bp = np.argmin(tot, axis=0)  # (K1, K0): best k2
+                    new = np.take_along_axis(tot, bp[None], 0)[0] + em[None, :]
+                else:  # online: the same minimum, no back-pointers needed
+                    bp = None
+                    new = tot.min(axis=0) + em[None, :]
+            new -= new.min()  # only differences matter
             self.delta = new
             choice = int(np.argmin(new.min(axis=0)))
         if self.keep_back:

@@ -76,6 +76,9 @@ class Estimates:
     cand_cost: np.ndarray  #: (N, K)
     cand_uw: np.ndarray  #: (N, K, 2)
     cand_n: np.ndarray  #: (N, K, 4)
+    W: Optional[np.ndarray] = None  #: (N, 4, 4) phase weight Sigma^-1
+    B: Optional[np.ndarray] = None  #: (N, 2, 4) GLS map (A^T W A)^-1 A^T W
+    F: Optional[np.ndarray] = None  #: (N, 2, 2) Fisher information A^T W A of (u, w)
 
 
 class MLBIEstimator:
@@ -90,79 +93,96 @@ class MLBIEstimator:
         ia, ie = np.meshgrid(np.arange(len(pa)), np.arange(len(pe)), indexing="ij")
         self.cands = np.concatenate([pa[ia.ravel()], pe[ie.ravel()]], axis=1)
         self.k_best = min(k_best, len(self.cands))
+        # the candidate table as phase offsets c_m = 2 pi n_m (M, 4) and their outer products
+        # (M, 16): the far-field search over all candidates of all detections is then three
+        # matrix products (see _estimate_chunk)
+        self._c = 2 * math.pi * self.cands.astype(float)
+        self._cc = (self._c[:, :, None] * self._c[:, None, :]).reshape(len(self._c), 16)
 
     # ------------------------------------------------------------------------------------
     def _gls(self, W: np.ndarray):
-        """B = (A^T W A)^-1 A^T W, C = (A^T W A)^-1 for W (N, 4, 4)."""
-        A = self.A
-        F = np.einsum("ia,nij,jb->nab", A, W, A)
+        """B = (A^T W A)^-1 A^T W, C = (A^T W A)^-1 for W (N, 4, 4); also A^T W."""
+        AtW = self.A.T @ W  # (N, 2, 4)
+        F = AtW @ self.A
         C = inv2(F)
-        B = np.einsum("nab,jb,nji->nai", C, A, W)
-        return B, C
+        return C @ AtW, C, AtW, F
 
     def estimate(self, phi: np.ndarray, rho: np.ndarray, range_m: Optional[np.ndarray] = None,
-                 chunk: int = 512) -> Estimates:
+                 chunk: int = 512, angles: bool = True) -> Estimates:
         """phi (N, 4) wrapped calibrated differences az1, az2, el1, el2; rho (N, 5) or (N,)
-        linear channel SNRs; range_m (N,) for the near-field term (None: far field)."""
+        linear channel SNRs; range_m (N,) for the near-field term (None: far field).
+        angles=False leaves az_deg, el_deg, sigma_az_deg, sigma_el_deg None (the angle stage
+        converts only the direction it chooses)."""
         phi = np.atleast_2d(np.asarray(phi, float))
         N = phi.shape[0]
         rho = np.asarray(rho, float)
         if rho.ndim <= 1:
             rho = np.broadcast_to(rho.reshape(-1, 1) if rho.ndim else rho, (N, 5))
         rho = np.maximum(rho, 1e-3)
-        outs = [self._estimate_chunk(phi[a:a + chunk], rho[a:a + chunk],
-                                     None if range_m is None else np.asarray(range_m, float)[a:a + chunk])
-                for a in range(0, N, chunk)]
-        if not outs:
-            outs = [self._estimate_chunk(phi, rho, None)]
-        cat = {f: np.concatenate([getattr(o, f) for o in outs]) for f in Estimates.__dataclass_fields__}
+        rng = None if range_m is None else np.asarray(range_m, float)
+        if N <= chunk:  # one frame: no chunking, no concatenation
+            return self._estimate_chunk(phi, rho, rng, angles)
+        outs = [self._estimate_chunk(phi[a:a + chunk], rho[a:a + chunk], None if rng is None else rng[a:a + chunk],
+                                     angles) for a in range(0, N, chunk)]
+        cat = {f: (np.concatenate([getattr(o, f) for o in outs]) if getattr(outs[0], f) is not None else None)
+               for f in Estimates.__dataclass_fields__}
         return Estimates(**cat)
 
-    def _estimate_chunk(self, phi, rho, range_m) -> Estimates:
+    def _estimate_chunk(self, phi, rho, range_m, angles=True) -> Estimates:
         N = phi.shape[0]
+        M = len(self._c)
         W = phase_weight(rho)
-        B, C = self._gls(W)
-        unw = phi[:, None, :] + 2 * math.pi * self.cands[None, :, :]  # (N, M, 4)
-        Bt = np.swapaxes(B, 1, 2)  # (N, 4, 2); matmul is far cheaper than einsum here
-        uw = unw @ Bt
-        r = unw - uw @ self.A.T
-        J = np.sum((r @ W) * r, axis=-1)
-        outside = uw[..., 0] ** 2 + uw[..., 1] ** 2 > 1 + VISIBLE_SLACK
-        J = np.where(outside, np.inf, J)
+        B, C, AtW, F = self._gls(W)
+        Bt = np.swapaxes(B, 1, 2)  # (N, 4, 2)
+        # Far field, every candidate m of every detection n at once.  With c_m = 2 pi n_m,
+        #   (u, w)_m = B phi + B c_m,
+        #   J_m = r^T W r,  r = P (phi + c_m),  P = I - A B,
+        #       = phi^T Q phi + 2 c_m^T Q phi + c_m^T Q c_m,   Q = P^T W P = W - W A C A^T W,
+        # so the (M, N) costs and directions are products of the fixed candidate table with
+        # per-detection vectors: GEMMs instead of M x N small 4 x 4 products.
+        Q = W - np.swapaxes(AtW, 1, 2) @ C @ AtW
+        Qphi = np.einsum("nij,nj->ni", Q, phi)
+        J = (self._cc @ Q.reshape(N, 16).T + 2 * (self._c @ Qphi.T)
+             + np.einsum("ni,ni->n", phi, Qphi)[None, :])  # (M, N)
+        uw = (self._c @ Bt.transpose(1, 0, 2).reshape(4, 2 * N)).reshape(M, N, 2)
+        uw += np.einsum("nai,ni->na", B, phi)[None]
+        J[uw[..., 0] ** 2 + uw[..., 1] ** 2 > 1 + VISIBLE_SLACK] = np.inf
         K = self.k_best
         # rank on the far-field costs (the Fresnel term shifts every J by far less than the
         # gap between lines), then refine only the K kept candidates with it
-        part = np.argpartition(J, K - 1, axis=1)[:, :K]
-        unw_k = np.take_along_axis(unw, part[..., None], 1)
+        part = np.argpartition(J, K - 1, axis=0)[:K].T  # (N, K)
+        rows = np.arange(N)[:, None]
+        unw_k = phi[:, None, :] + self._c[part]
         cand_n = self.cands[part]
+        Jf = J.T[rows, part]
+        uw_k = uw.transpose(1, 0, 2)[rows, part]
         if range_m is not None:
-            uw_k = np.take_along_axis(uw, part[..., None], 1)
             for _ in range(2):
                 nf = self.geom.near_field_term(uw_k[..., 0], uw_k[..., 1], range_m[:, None])
                 uw_k = (unw_k - nf) @ Bt
             rk = unw_k - nf - uw_k @ self.A.T
             Jk = np.sum((rk @ W) * rk, axis=-1)
-            Jk = np.where(np.isfinite(np.take_along_axis(J, part, 1)), Jk, np.inf)
+            Jk = np.where(np.isfinite(Jf), Jk, np.inf)
         else:
-            uw_k = np.take_along_axis(uw, part[..., None], 1)
-            Jk = np.take_along_axis(J, part, 1)
+            Jk = Jf
         order = np.argsort(Jk, axis=1)
-        cand_cost = np.take_along_axis(Jk, order, 1)
-        cand_uw = np.take_along_axis(uw_k, order[..., None], 1)
-        cand_n = np.take_along_axis(cand_n, order[..., None], 1)
+        cand_cost = Jk[rows, order]
+        cand_uw = uw_k[rows, order]
+        cand_n = cand_n[rows, order]
         best_uw = cand_uw[:, 0]
         u = np.clip(best_uw[:, 0], -1, 1)
         w = np.clip(best_uw[:, 1], -1, 1)
-        az, el = uw_to_azel(u, w)
-        Jac = azel_jacobian(u, w)
-        cov_ae = Jac @ C @ np.swapaxes(Jac, -1, -2)
+        az = el = s_az = s_el = None
+        if angles:
+            az, el = uw_to_azel(u, w)
+            Jac = azel_jacobian(u, w)
+            cov_ae = Jac @ C @ np.swapaxes(Jac, -1, -2)
+            s_az, s_el = np.degrees(np.sqrt(cov_ae[:, 0, 0])), np.degrees(np.sqrt(cov_ae[:, 1, 1]))
         return Estimates(
-            u=u, w=w, cov_uw=C, az_deg=az, el_deg=el,
-            sigma_az_deg=np.degrees(np.sqrt(cov_ae[:, 0, 0])),
-            sigma_el_deg=np.degrees(np.sqrt(cov_ae[:, 1, 1])),
+            u=u, w=w, cov_uw=C, az_deg=az, el_deg=el, sigma_az_deg=s_az, sigma_el_deg=s_el,
             n=cand_n[:, 0], cost=cand_cost[:, 0],
             margin=(cand_cost[:, 1] - cand_cost[:, 0]) if K > 1 else np.full(N, np.inf),
-            cand_cost=cand_cost, cand_uw=cand_uw, cand_n=cand_n)
+            cand_cost=cand_cost, cand_uw=cand_uw, cand_n=cand_n, W=W, B=B, F=F)
 
     # --- bounds ---------------------------------------------------------------------------
     def crb_uw(self, rho) -> np.ndarray:

@@ -41,15 +41,29 @@ def detection_phases(dets: Sequence[Detection], offsets_rad: Optional[np.ndarray
     beta = np.zeros(5) if offsets_rad is None else np.asarray(offsets_rad, float)
     g = np.ones(5) if gains is None else np.asarray(gains, float)
     corr = 1.0 / (g * np.exp(1j * beta))
-    for i, d in enumerate(dets):
-        ch = d.channels
-        if channels is not None and np.all(np.isfinite(channels[i])):
-            ch = channels[i]
-        if ch is not None and len(ch) == 5 and np.all(np.isfinite(ch)) and np.any(ch != 0):
-            y = np.asarray(ch, complex) * corr
-            chans[i] = y
-            phi[i] = np.angle(y[1:] * np.conj(y[0]))
-        elif d.phases_rad is not None and len(d.phases_rad) == 4:
+    if N == 0:
+        return phi, chans
+    # gather every detection's vector at once (one array, not one small product per detection)
+    chs = [d.channels for d in dets]
+    try:
+        raw = np.array(chs, complex)
+        if raw.shape != (N, 5):
+            raise ValueError
+    except (TypeError, ValueError):
+        raw = np.full((N, 5), np.nan + 0j)
+        for i, ch in enumerate(chs):
+            if ch is not None and len(ch) == 5:
+                raw[i] = ch
+    if channels is not None:
+        use = np.all(np.isfinite(channels), axis=1)
+        raw[use] = channels[use]
+    good = np.all(np.isfinite(raw), axis=1) & np.any(raw != 0, axis=1)
+    y = raw[good] * corr
+    chans[good] = y
+    phi[good] = np.angle(y[:, 1:] * np.conj(y[:, :1]))
+    for i in np.flatnonzero(~good):
+        d = dets[i]
+        if d.phases_rad is not None and len(d.phases_rad) == 4:
             phi[i] = wrap(np.asarray(d.phases_rad, float) - (beta[1:] - beta[0]))
     return phi, chans
 
@@ -107,8 +121,10 @@ class MainLobe:
     def pattern(self, delta, N: int, c) -> np.ndarray:
         """(..., 3) windowed-DFT values of a tone at offset delta (...,) in cells -1, 0, 1."""
         a0, a1 = c
-        f = np.asarray(delta, float)[..., None] - np.arange(-1, 2)
-        return a0 * _dirichlet(f, N) - a1 / 2 * (_dirichlet(f - 1, N) + _dirichlet(f + 1, N))
+        # one Dirichlet evaluation at the five offsets delta - (-2 .. 2) serves all three
+        # cells' terms D(delta - l) and D(delta - l -+ 1)
+        D = _dirichlet(np.asarray(delta, float)[..., None] - np.arange(-2, 3), N)
+        return a0 * D[..., 1:4] - a1 / 2 * (D[..., 2:5] + D[..., 0:3])
 
     def combine_many(self, patches: np.ndarray, dd: np.ndarray, dr: np.ndarray):
         """Vectorised combine: patches (N, 5, 3, 3) -> amplitudes (N, 5), gains (N,)."""

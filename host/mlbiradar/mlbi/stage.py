@@ -65,6 +65,8 @@ class AngleStage:
                     else Calibration.identity(self.cfg))
         self.seqs = SequenceBuilder()
         self._ml = None
+        self._mti_key = None
+        self._mti_rows: set = set()
         self.dets: List[Detection] = []
         # per detection
         self.d_phi: List[np.ndarray] = []
@@ -83,14 +85,29 @@ class AngleStage:
         pred = self.A @ uw + self.geom.near_field_term(np.full(r.shape, uw[0]), np.full(r.shape, uw[1]), r)
         return np.round((pred - phi) / (2 * math.pi)).astype(int)
 
-    def _angles(self, uw, cov):
-        """(az, el, (sigma_az, sigma_el) with floor, (crb_az, crb_el)) of one direction."""
-        az, el = uw_to_azel(uw[0], uw[1])
-        J = azel_jacobian(uw[0], uw[1])
-        c = J @ cov @ J.T
-        crb = (math.degrees(math.sqrt(c[0, 0])), math.degrees(math.sqrt(c[1, 1])))
+    @staticmethod
+    def _angles(uw, cov):
+        """(az, el, (sigma_az, sigma_el) with floor, (crb_az, crb_el)) of one direction.
+        Scalar math (geometry.uw_to_azel / azel_jacobian written out for one direction):
+        numpy's per-call overhead dominates for a single 2-vector."""
+        u, w = float(uw[0]), float(uw[1])
+        w = min(max(w, -1.0), 1.0)
+        v2 = 1.0 - u * u - w * w
+        v = math.sqrt(max(v2, 0.0))
+        az, el = math.degrees(math.atan2(u, v)), math.degrees(math.asin(w))
+        c2 = max(1.0 - w * w, 1e-12)
+        v2 = max(v2, 1e-12)
+        vj = math.sqrt(v2)
+        den = u * u + v2
+        j00 = (vj + u * u / vj) / den
+        j01 = (u * w / vj) / den
+        j11 = 1.0 / math.sqrt(c2)
+        a, b, d = float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])
+        c_az = j00 * (j00 * a + j01 * b) + j01 * (j00 * b + j01 * d)
+        c_el = j11 * j11 * d
+        crb = (math.degrees(math.sqrt(c_az)), math.degrees(math.sqrt(c_el)))
         sig = (math.hypot(crb[0], SIGMA_FLOOR_DEG), math.hypot(crb[1], SIGMA_FLOOR_DEG))
-        return float(az), float(el), sig, crb
+        return az, el, sig, crb
 
     def _set(self, i: int, n, ang, valid: bool, pooled: bool) -> None:
         d = self.dets[i]
@@ -108,25 +125,24 @@ class AngleStage:
     def _pool(self, e, prim: int, members: List[int], phi, rho, r):
         """Group candidates: cost, pooled (u, w), pooled covariance, member consistency.
         All members at once: (M, K) costs of each member's phases at each of the primary's
-        candidate directions, and each member's own GLS direction unwrapped next to it."""
+        candidate directions, and each member's own GLS direction unwrapped next to it.
+        The members' weights W, GLS maps B and Fisher informations F are the estimator's."""
         K = e.cand_cost.shape[1]
         cost = e.cand_cost[prim].copy()
         uw_p = e.cand_uw[prim]
-        F = inv2(e.cov_uw[prim])
         if not members:
             return cost, uw_p.copy(), np.broadcast_to(e.cov_uw[prim], (K, 2, 2)).copy(), np.zeros((K, 0), bool)
+        F = e.F[prim]
         mm = np.asarray(members)
-        W = phase_weight(rho[mm])  # (M, 4, 4)
+        W = e.W[mm]  # (M, 4, 4)
         nf = self.geom.near_field_term(uw_p[None, :, 0], uw_p[None, :, 1], r[mm][:, None])  # (M, K, 4)
         pred = (uw_p @ self.A.T)[None] + nf
         res = wrap(phi[mm][:, None, :] - pred)  # (M, K, 4)
         Jm = np.sum((res @ W) * res, axis=-1)  # (M, K)
         ok = Jm <= MEMBER_CHI2
         cost += np.minimum(Jm, MEMBER_CHI2).sum(axis=0)
-        Cm = e.cov_uw[mm]  # (M, 2, 2)
-        Fm = inv2(Cm)
-        Bm = Cm @ self.A.T[None] @ W  # (M, 2, 4)
-        uw_m = (pred + res - nf) @ np.swapaxes(Bm, 1, 2)  # (M, K, 2)
+        Fm = e.F[mm]  # (M, 2, 2)
+        uw_m = (pred + res - nf) @ np.swapaxes(e.B[mm], 1, 2)  # (M, K, 2)
         okf = ok[..., None, None].astype(float)
         Fsum = F[None] + np.sum(okf * Fm[:, None], axis=0)  # (K, 2, 2)
         b = uw_p @ F.T + np.sum(ok[..., None] * np.einsum("mab,mkb->mka", Fm, uw_m), axis=0)
@@ -152,8 +168,13 @@ class AngleStage:
         nd, nr = cube.shape[1], cube.shape[2]
         det_obj = getattr(ctx, "detector", None)
         mti = getattr(det_obj, "mti", None)
-        mti_rows = set(int(x) for x in np.atleast_1d(getattr(mti, "rows", []))) if mti is not None else set()
-        todo, patches, dds, drs = [], [], [], []
+        key = (id(mti), nd)
+        if self._mti_key != key:  # the canceller's rows are fixed per configuration
+            self._mti_key = key
+            self._mti_rows = (set(int(x) for x in np.atleast_1d(getattr(mti, "rows", [])))
+                              if mti is not None else set())
+        mti_rows = self._mti_rows
+        todo, prow, pcol, dds, drs = [], [], [], [], []
         for i, d in enumerate(detections):
             dc, rc = d.extra.get("d"), d.extra.get("r")
             if dc is None or rc is None or not (0 < rc < nr - 1):
@@ -167,11 +188,15 @@ class AngleStage:
             if not (abs(dd) <= 0.5 + 1e-6 and abs(dr) <= 0.5 + 1e-6):
                 continue
             todo.append(i)
-            patches.append(cube[:, rows][:, :, rc - 1:rc + 2])
+            prow.append(rows)
+            pcol.append(rc)
             dds.append(dd)
             drs.append(dr)
         if todo:
-            a, G = self._ml.combine_many(np.asarray(patches, complex), np.array(dds), np.array(drs))
+            # every patch in one gather: cube[:, rows (T, 3, 1), cols (T, 1, 3)] -> (T, 5, 3, 3)
+            cols = np.asarray(pcol)[:, None] + np.arange(-1, 2)
+            patches = np.moveaxis(cube[:, np.asarray(prow)[:, :, None], cols[:, None, :]], 0, 1)
+            a, G = self._ml.combine_many(patches.astype(complex, copy=False), np.array(dds), np.array(drs))
             comb[todo], gain[todo] = a, G
         return comb, gain
 
@@ -188,7 +213,7 @@ class AngleStage:
                 d.extra["mainlobe_channels"] = cv  # raw (uncalibrated) combined vector
         r = np.array([d.range_m for d in detections])
         snr = np.array([d.snr_db for d in detections])
-        e = self.est.estimate(np.where(ok[:, None], phi, 0.0), rho, r)
+        e = self.est.estimate(np.where(ok[:, None], phi, 0.0), rho, r, angles=False)
         base = len(self.dets)
         for j, d in enumerate(detections):
             self.dets.append(d)
