@@ -113,15 +113,16 @@ class Hypothesiser:
 
     def costs_many(self, X: np.ndarray, P: np.ndarray, batch: MeasurementBatch,
                    allow_fallback: np.ndarray, max_dv: np.ndarray,
-                   doppler_fallback: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+                   doppler_fallback: np.ndarray, lin=None) -> Tuple[np.ndarray, np.ndarray]:
         """``costs`` of K predictions at once (X (K, 6), P (K, 6, 6), the flags and
-        bounds (K,)): costs (K, n) and components (K, n, 4)."""
+        bounds (K,)): costs (K, n) and components (K, n, 4).  ``lin``: h(X) and its
+        Jacobians when the caller has them (``RadarMeasurementModel.linearise_many``)."""
         K, n = len(X), len(batch)
         cost = np.full((K, n), INFEASIBLE)
         use = np.zeros((K, n, NZ), dtype=bool)
         if n == 0 or K == 0:
             return cost, use
-        zp, H = self.mm.linearise_many(X)
+        zp, H = self.mm.linearise_many(X) if lin is None else lin
         HPH = H @ P @ H.swapaxes(1, 2)
         Y1 = self.mm.residual(batch.z[None, :, :], zp[:, None, :])  # (K, n, 4)
         mask = np.repeat(batch.mask[None], K, axis=0)
@@ -154,7 +155,7 @@ class Hypothesiser:
         codes = pm @ (1 << np.arange(NZ))
         pen = penalty[ki, mi]
         af = allow_fallback[ki]
-        for code in np.unique(codes).tolist():
+        for code in ([int(codes[0])] if (codes == codes[0]).all() else np.unique(codes).tolist()):
             sel = np.flatnonzero(codes == code)
             pat = pm[sel[0]]
             idx = np.flatnonzero(pat)

@@ -129,10 +129,13 @@ class IMMFilter:
         return IMMState(pred.t_s, xs[0], Ps[0], mu[0]), float(ll[0])
 
     def update_many(self, X: np.ndarray, P: np.ndarray, mu: np.ndarray, z: np.ndarray,
-                    r: np.ndarray, idx: np.ndarray):
+                    r: np.ndarray, idx: np.ndarray, lin=None):
         """EKF update of a stack of K predictions (X (K, M, 6), P (K, M, 6, 6), mu (K, M)),
         each with its measurement z (K, 4) of noise variances r (K, 4) (R is diagonal),
         using the components idx (the same for the whole stack).
+
+        ``lin``: h and the Jacobian at every (state, model), (K * M, 4) and (K * M, 4, 6),
+        when the caller has them (``RadarMeasurementModel.linearise_many``).
 
         Returns the posteriors (X, P, mu) and the log-likelihood of each measurement under
         its mixture (K,)."""
@@ -142,7 +145,7 @@ class IMMFilter:
         Pf = P.reshape(n, NX, NX)
         d = len(idx)
         full = d == NZ
-        zp, H = self.mm.linearise_many(x)
+        zp, H = self.mm.linearise_many(x) if lin is None else lin
         y = self.mm.residual(np.repeat(z, M, axis=0), zp)
         rr = np.repeat(r, M, axis=0)
         if not full:  # the components used (a detection without angles, a fallback)

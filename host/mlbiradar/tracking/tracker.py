@@ -81,6 +81,10 @@ class Tracker:
             xm, Pm = combine(X, P, mu)
             for k, h in enumerate(hyps):
                 h.pred = IMMState(t_s, X[k], P[k], mu[k], comb=(xm[k], Pm[k]))
+            # one linearisation for the gate (at each hypothesis's combined prediction)
+            # and the updates (at each model's prediction)
+            nk, M = mu.shape
+            zl, Hl = self.mm.linearise_many(np.concatenate([xm, X.reshape(nk * M, -1)]))
 
         # 2. gate every hypothesis against every detection at once; a track's cost is that
         # of its best hypothesis; assign confirmed tracks first (GNN), then tentative tracks
@@ -95,7 +99,7 @@ class Tracker:
                                         for t in st])
             # physical bound on the radial-velocity change since the last update
             max_dv = p.max_accel_mps2 * (t_s - np.array([t.last_hit_t for t in st]))
-            C, U = self.hyp.costs_many(xm, Pm, batch, fallback, max_dv, conf)
+            C, U = self.hyp.costs_many(xm, Pm, batch, fallback, max_dv, conf, lin=(zl[:nk], Hl[:nk]))
             first = np.searchsorted(owner, np.arange(len(self.tracks))).tolist()
             count = np.bincount(owner, minlength=len(self.tracks)).tolist()
             cols = np.arange(len(batch))
@@ -141,8 +145,9 @@ class Tracker:
             k += nh
         post = {}
         for use, rows, zs, rs in jobs.values():
+            lr = (nk + np.asarray(rows)[:, None] * M + np.arange(M)).ravel()  # their (hyp, model) rows
             Xs, Ps, mus, ll = self.imm.update_many(X[rows], P[rows], mu[rows], np.array(zs),
-                                                   np.array(rs), np.flatnonzero(use))
+                                                   np.array(rs), np.flatnonzero(use), lin=(zl[lr], Hl[lr]))
             xc, Pc = combine(Xs, Ps, mus)
             for j, hk in enumerate(rows):
                 post[hk] = (IMMState(t_s, Xs[j], Ps[j], mus[j], comb=(xc[j], Pc[j])), float(ll[j]))
