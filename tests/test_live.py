@@ -62,6 +62,8 @@ def test_short_flight_gives_a_confirmed_track_near_the_truth(flight):
     assert np.median(err["error_m"]) < 3.0 and np.max(err["error_m"]) < 10.0, err["error_m"]
     cost = chain.cost_ms()
     assert set(cost) == {"detect", "angles", "track", "total"} and cost["total"] > 0
+    cpu = chain.cost_ms(cpu=True)
+    assert set(cpu) == set(cost) and cpu["total"] > 0
     assert chain.n_frames == N_FRAMES and chain.n_detections >= N_FRAMES
 
 

@@ -88,6 +88,8 @@ class LiveChain:
         self.n_detections = 0
         self.last_t_s: Optional[float] = None
         self.timings_s: Dict[str, List[float]] = {k: [] for k in PARTS}
+        #: the same, process CPU time (less inflated than wall time on a loaded machine)
+        self.cpu_s: Dict[str, List[float]] = {k: [] for k in PARTS}
 
     # ------------------------------------------------------------------------------------
     def _calibration_path(self, calibration: Any) -> Optional[Path]:
@@ -118,19 +120,21 @@ class LiveChain:
             raise InputError("LiveChain.step", "frame time",
                              f"frames must come in time order (previous frame at {self.last_t_s!r} s)",
                              value=t_s)
-        t0 = time.perf_counter()
+        clock, cpu = time.perf_counter, time.process_time
+        t0, c0 = clock(), cpu()
         dets = self.detector.detect(products)
-        t1 = time.perf_counter()
+        t1, c1 = clock(), cpu()
         self.angles.frame(self.ctx, products, dets)
-        t2 = time.perf_counter()
+        t2, c2 = clock(), cpu()
         rows = self.tracker.update(t_s, dets)
-        t3 = time.perf_counter()
+        t3, c3 = clock(), cpu()
         if self.mds is not None:
             self.mds.frame(self.ctx, products, dets)
-        t4 = time.perf_counter()
-        for k, dt in zip(PARTS, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
+        t4, c4 = clock(), cpu()
+        for k, dt, dc in zip(PARTS, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), (c1 - c0, c2 - c1, c3 - c2, c4 - c3)):
             if k != "mds" or self.mds is not None:
                 self.timings_s[k].append(dt)
+                self.cpu_s[k].append(dc)
         self.last_t_s = t_s
         self.n_frames += 1
         self.n_detections += len(dets)
@@ -142,9 +146,11 @@ class LiveChain:
         return [self.step(p) for p in frames]
 
     # ------------------------------------------------------------------------------------
-    def cost_ms(self) -> Dict[str, float]:
-        """Median milliseconds per frame of each part and their sum ("total")."""
-        out = {k: 1e3 * statistics.median(v) for k, v in self.timings_s.items() if v}
+    def cost_ms(self, cpu: bool = False) -> Dict[str, float]:
+        """Median milliseconds per frame of each part and their sum ("total"): wall time,
+        or this process's CPU time with ``cpu=True``."""
+        src = self.cpu_s if cpu else self.timings_s
+        out = {k: 1e3 * statistics.median(v) for k, v in src.items() if v}
         out["total"] = sum(out.values())
         return out
 
@@ -260,6 +266,7 @@ def bench_live(chirps: Sequence[int] = (64,), frames: int = 12, samples_per_chir
         with LiveChain(cfg, mds=True) as chain:
             chain.run(prods)
             c = chain.cost_ms()
+            c["cpu"] = chain.cost_ms(cpu=True)
             c["frame_period_ms"] = 1e3 * cfg.frame_s
             res[n] = c
     return res
@@ -275,5 +282,6 @@ def bench(quick: bool = False) -> Dict[str, Tuple[float, str]]:
         for k in PARTS + ("total",):
             if k in c:
                 rows[f"live chain, {n} chirps: {k}"] = (c[k], "ms per frame (median)")
+                rows[f"live chain, {n} chirps: {k}, CPU time"] = (c["cpu"][k], "ms per frame (median)")
         rows[f"live chain, {n} chirps: frame period"] = (c["frame_period_ms"], "ms")
     return rows
