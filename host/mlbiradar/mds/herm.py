@@ -90,9 +90,10 @@ def detect_threshold(n_frames: int) -> float:
 #: than this many groups
 BLIND_MIN_FRACTION = 0.5
 BLIND_MIN_GROUPS = 10
-#: ... teeth closer than this (Hz) form one group: two 256-chirp Doppler bins, half a
-#: 64-chirp one (a bird's spectrum is structured on that scale; with one 256-chirp bin a
-#: synthetic clutter track still gave a false detection at 83.7 rev/s)
+#: ... teeth closer than this (Hz), or than one Doppler bin of the frame when that is
+#: wider, form one group: two 256-chirp bins, one 64-chirp bin (26 Hz).  With one 256-chirp
+#: bin a synthetic clutter track still scored 9.4 at 83.6 rev/s; with 13 Hz at 64 chirps a
+#: simulated bird scored 9.0 at 105.0 rev/s, next to PRF/8 (docs/mds.md)
 BLIND_GROUP_HZ = 13.0
 #: a tooth is a visible HERM line when its frame-averaged excess is this many sigma
 LINE_SIGMA = 4.0
@@ -192,11 +193,12 @@ def blind_rates(flash_hz: np.ndarray, prf_hz: float, exclusion_hz: float, cell_h
     k and k + q lie q |f - p PRF / q| apart): the comb samples the spectrum at only those few
     Doppler offsets and its statistic has a heavy tail on any broad spectrum (birds and
     clutter gave false detections at PRF/10 = 83.3 and PRF/8 = 104.2 rev/s).  Teeth closer
-    than ``cell_hz`` (BLIND_GROUP_HZ) form one group; a rate is blind when its teeth form
-    fewer than BLIND_MIN_FRACTION x their number of groups, or fewer than
-    BLIND_MIN_GROUPS.  Independent of the data: for this waveform 11.9 % of the prior
-    range, seven zones 1.1-2.1 rev/s wide around PRF/11, PRF/10, PRF/9, PRF/8, PRF/7,
-    PRF/6 and 2 PRF/11 (docs/mds.md lists them)."""
+    than ``cell_hz`` form one group (the estimator uses the larger of BLIND_GROUP_HZ and
+    the frame's Doppler bin); a rate is blind when its teeth form fewer than
+    BLIND_MIN_FRACTION x their number of groups, or fewer than BLIND_MIN_GROUPS.
+    Independent of the data: for this waveform 11.9 % of the prior range at 256 chirps
+    (seven zones 1.1-2.1 rev/s wide around PRF/11, PRF/10, PRF/9, PRF/8, PRF/7, PRF/6 and
+    2 PRF/11) and 24.6 % at 64 chirps (the same zones, 2.3-4.3 rev/s wide): docs/mds.md."""
     f = np.asarray(flash_hz, float)
     kmax = max(1, int(COMB_MAX_DOPPLER_HZ // f.min()))
     kk = np.arange(1, kmax + 1)
@@ -217,9 +219,10 @@ def blind_rates(flash_hz: np.ndarray, prf_hz: float, exclusion_hz: float, cell_h
 
 
 @lru_cache(maxsize=16)
-def _blind_on_grid(lo: float, hi: float, step_hz: float, prf_hz: float, exclusion_hz: float) -> np.ndarray:
+def _blind_on_grid(lo: float, hi: float, step_hz: float, prf_hz: float, exclusion_hz: float,
+                   group_hz: float) -> np.ndarray:
     """blind_rates on the estimator's rate grid, computed once per waveform (3 ms)."""
-    m = blind_rates(np.arange(lo, hi, step_hz), prf_hz, exclusion_hz, BLIND_GROUP_HZ)
+    m = blind_rates(np.arange(lo, hi, step_hz), prf_hz, exclusion_hz, group_hz)
     m.setflags(write=False)
     return m
 
@@ -407,7 +410,8 @@ def estimate(cfg: RadarConfig, x: np.ndarray, m: MdsMap, *, n_blades: int = N_BL
     sa = acf_comb_frames(flash_acf_frames(cfg, yb), grid, cfg.pri_s)
     zt = _z_rows(ss) + _z_rows(sa)  # (F, G)
     # blind rates carry no evidence (their comb samples only a few Doppler offsets)
-    blind = _blind_on_grid(float(lo), float(hi), float(step_hz), 1.0 / cfg.pri_s, float(excl * binhz))
+    blind = _blind_on_grid(float(lo), float(hi), float(step_hz), 1.0 / cfg.pri_s, float(excl * binhz),
+                           max(BLIND_GROUP_HZ, 1.0 / (n * cfg.pri_s)))
     zt[:, blind] = 0.0
     # 3. non-coherent integration along a drifting rate (track-before-detect)
     t = np.asarray(m.t_s, float)
