@@ -159,33 +159,36 @@ class Deleter:
         flagged = set()
         if len(conf) >= 2:
             est = [t.estimate() for t in conf]
-            X = np.stack([x for x, _ in est])
-            P3 = np.stack([P[:3, :3] for _, P in est])
-            ii, jj = _pairs(len(conf))
-            # positions only: two tracks on one target keep their velocity estimates
-            # apart for seconds (each took different looks), but not their positions;
-            # two real targets sit within the combined position sigma only in passing.
-            # Or, whatever the covariances say, closer than the radar resolves (one
-            # range cell) and flying alike: the detector cannot give them apart
-            d = X[ii, :3] - X[jj, :3]
-            dd = np.einsum("ki,ki->k", d, d)
-            S = P3[ii] + P3[jj]
-            # exact pre-test: d' S^-1 d >= |d|^2 / trace(S) for a covariance S, so a pair
-            # farther apart than that (nearly every pair) needs no solve (the slack covers
-            # rounding at the bounds)
-            slack = 1.0 + 1e-9
-            cand = ((dd <= slack * self.dup_gate * np.trace(S, axis1=1, axis2=2))
-                    | (dd <= slack * self.p.duplicate_distance_m ** 2))
-            hit = np.zeros(len(ii), dtype=bool)
-            for k in np.flatnonzero(cand).tolist():
-                try:
-                    d2 = float(d[k] @ np.linalg.solve(S[k], d[k]))
-                except np.linalg.LinAlgError:
-                    continue
-                close = (math.sqrt(dd[k]) <= self.p.duplicate_distance_m
-                         and float(np.linalg.norm(X[ii[k], 3:] - X[jj[k], 3:])) <= self.p.duplicate_speed_mps)
-                hit[k] = d2 <= self.dup_gate or close
-            for i, j in zip(ii[hit].tolist(), jj[hit].tolist()):
+            pos = [x[:3].tolist() for x, _ in est]
+            tr3 = [P[0, 0] + P[1, 1] + P[2, 2] for _, P in est]
+            slack = 1.0 + 1e-9  # covers rounding at the bounds below
+            gate_d2 = self.p.duplicate_distance_m ** 2
+            hits = []
+            for i in range(len(conf)):
+                for j in range(i + 1, len(conf)):
+                    a, b = pos[i], pos[j]
+                    dd = (a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2
+                    # exact pre-test: d' S^-1 d >= |d|^2 / trace(S) for a covariance S, so
+                    # a pair farther apart than that (nearly every pair) needs no solve
+                    if dd > slack * self.dup_gate * (tr3[i] + tr3[j]) and dd > slack * gate_d2:
+                        continue
+                    # positions only: two tracks on one target keep their velocity
+                    # estimates apart for seconds (each took different looks), but not
+                    # their positions; two real targets sit within the combined position
+                    # sigma only in passing
+                    (xi, Pi), (xj, Pj) = est[i], est[j]
+                    d = xi[:3] - xj[:3]
+                    try:
+                        d2 = float(d @ np.linalg.solve(Pi[:3, :3] + Pj[:3, :3], d))
+                    except np.linalg.LinAlgError:
+                        continue
+                    # or, whatever the covariances say, closer than the radar resolves (one
+                    # range cell) and flying alike: the detector cannot give them apart
+                    close = (float(np.linalg.norm(d)) <= self.p.duplicate_distance_m
+                             and float(np.linalg.norm(xi[3:] - xj[3:])) <= self.p.duplicate_speed_mps)
+                    if d2 <= self.dup_gate or close:
+                        hits.append((i, j))
+            for i, j in hits:
                 flagged.add(i)
                 flagged.add(j)
                 young = conf[i] if conf[i].born_t > conf[j].born_t else conf[j]
@@ -197,14 +200,3 @@ class Deleter:
             if k not in flagged:
                 t.dup_since = None
         return doomed
-
-
-_PAIRS: dict = {}
-
-
-def _pairs(n: int):
-    """(i, j) index arrays of the pairs i < j of n items, in row order (cached)."""
-    got = _PAIRS.get(n)
-    if got is None:
-        got = _PAIRS[n] = np.triu_indices(n, 1)
-    return got
