@@ -188,11 +188,18 @@ class _TrainSum:
             raise ValueError(f"CFAR footprint ({2 * od + 1} Doppler cells) is wider than the map ({nd})")
         self.shape, self.outer, self.guard = shape, outer, guard
         W = self.W = nr + 2 * orr
-        self.xp = np.zeros((nd + 2 * od, W))  # padded map; the pad columns stay 0
+        # few work arrays, reused between the passes: the whole set is touched every frame,
+        # and what does not stay in cache costs memory bandwidth (with the other stages
+        # running between frames, the caches are cold)
+        self.xp = np.zeros((nd + 2 * od, W))  # padded map (pad columns zeroed every call)
         n = self.xp.size
-        self.scratch = [np.empty(n) for _ in range(max(2 * od + 1, 2 * orr + 1).bit_length())]
-        self.d_outer, self.d_guard = np.empty(nd * W), np.empty(nd * W)
-        self.r_outer, self.r_guard = np.empty(nd * W), np.empty(nd * W)
+        parts = [(w.bit_length() - 1) for w in (2 * od + 1, 2 * orr + 1, 2 * gr + 1)]
+        self.scratch = [np.empty(n) for _ in range(max(max(parts), 1))]
+        free = max(parts[0], parts[2])  # scratch not used by the Doppler or guard-range parts
+        self.d_guard = self.scratch[free] if free < len(self.scratch) else np.empty(nd * W)
+        self.d_outer = np.empty(nd * W)
+        self.r_outer = np.empty(nd * W)
+        self.r_guard = self.xp.reshape(-1)  # free once the Doppler sums are made
         self.tot = np.empty((nd, nr))
 
     def __call__(self, x: np.ndarray, weight: Optional[np.ndarray] = None) -> np.ndarray:
@@ -200,6 +207,8 @@ class _TrainSum:
         work array: valid until the next call."""
         (od, orr), (gd, gr), (nd, nr) = self.outer, self.guard, self.shape
         W, xp = self.W, self.xp
+        xp[:, :orr] = 0.0
+        xp[:, orr + nr:] = 0.0
         body = xp[:, orr:orr + nr]
         if weight is None:
             np.copyto(body[od:od + nd], x)
@@ -213,12 +222,13 @@ class _TrainSum:
         _sliding_sums(flat, [(0, 2 * od + 1), ((od - gd) * W, 2 * gd + 1)], W, nd * W,
                       [self.d_outer, self.d_guard], self.scratch)
         # range: columns r .. r + 2 orr of the padded row (outer), r + orr - gr .. (guard);
-        # an output near a row's end mixes in the next row, but only columns < nr are kept
+        # an output near a row's end mixes in the next row, but only columns < nr are kept.
+        # The guard first: its Doppler sums sit in a scratch array the outer pass reuses
         n = nd * W - 2 * orr
-        _sliding_sums(self.d_outer, [(0, 2 * orr + 1)], 1, n, [self.r_outer], self.scratch)
         _sliding_sums(self.d_guard, [(orr - gr, 2 * gr + 1)], 1, n, [self.r_guard], self.scratch)
+        _sliding_sums(self.d_outer, [(0, 2 * orr + 1)], 1, n, [self.r_outer], self.scratch)
         a = self.r_outer.reshape(nd, W)[:, :nr]
-        b = self.r_guard.reshape(nd, W)[:, :nr]
+        b = self.r_guard[:nd * W].reshape(nd, W)[:, :nr]
         return np.subtract(a, b, out=self.tot)
 
 
@@ -267,7 +277,7 @@ class CFAR2D:
         ts = self._ts
         if ts is None or ts.shape != tuple(shape):
             ts = self._ts = _TrainSum(tuple(shape), self.fp.outer, self.fp.guard)
-            self._out = {"thr": np.empty(shape), "noise": np.empty(shape), "det": np.empty(shape, bool)}
+            self._out = {"noise": np.empty(shape), "det": np.empty(shape, bool)}
         return ts
 
     def run(self, power: np.ndarray, valid: np.ndarray):
@@ -281,12 +291,13 @@ class CFAR2D:
             self._counts(valid)  # (re)builds the cached per-cell factors for this mask
             tot = self._train_sum(power.shape)(power, self._validf)
             out = self._out
+            noise = np.multiply(tot, self._inv_cnt, out=out["noise"])
             # alpha(N)/N per cell (0 where a cell is invalid or has no training cells: those
-            # are masked out of the detections)
-            thr = np.multiply(tot, self._fac, out=out["thr"])
+            # are masked out of the detections); in place of the sums (fewer work arrays)
+            thr = np.multiply(tot, self._fac, out=tot)
             det = np.greater(power, thr, out=out["det"])
             det &= self._ok
-            return det, np.multiply(tot, self._inv_cnt, out=out["noise"]), thr
+            return det, noise, thr
         # OS: invalid and out-of-range cells rank above everything (+inf)
         p = np.where(valid, power, np.inf)
         p = np.concatenate([p[-od:], p, p[:od]], axis=0)
