@@ -75,7 +75,10 @@ class Tracker:
 
         # 1. predict every hypothesis of every track, in one stack
         hyps = [h for tr in self.tracks for h in tr.hyps]
-        owner = np.array([gi for gi, tr in enumerate(self.tracks) for _ in tr.hyps], dtype=int)
+        first, count = [], []  # each track's rows in the stack
+        for tr in self.tracks:
+            first.append(len(first) and first[-1] + count[-1])
+            count.append(len(tr.hyps))
         if hyps:
             X, P, mu = self._predict_all(hyps, t_s)
             xm, Pm = combine(X, P, mu)
@@ -93,29 +96,33 @@ class Tracker:
         seen_by_confirmed = np.zeros(len(batch), dtype=bool)
         assigned = {}
         if hyps and len(batch):
-            st = [self.tracks[g] for g in owner.tolist()]
-            conf = np.array([t.status == CONFIRMED for t in st])
-            fallback = conf & np.array([p.angle_outlier_fallback and t.fallback_run < p.max_fallback_run
-                                        for t in st])
+            flags = []  # per hypothesis: confirmed, angle-outlier fallback allowed, last hit
+            for tr, nh in zip(self.tracks, count):
+                c = tr.status == CONFIRMED
+                flags += [(c, c and p.angle_outlier_fallback and tr.fallback_run < p.max_fallback_run,
+                           tr.last_hit_t)] * nh
+            conf, fallback, last_hit = (np.array(v) for v in zip(*flags))
             # physical bound on the radial-velocity change since the last update
-            max_dv = p.max_accel_mps2 * (t_s - np.array([t.last_hit_t for t in st]))
+            max_dv = p.max_accel_mps2 * (t_s - last_hit)
             C, U = self.hyp.costs_many(xm, Pm, batch, fallback, max_dv, conf, lin=(zl[:nk], Hl[:nk]))
-            first = np.searchsorted(owner, np.arange(len(self.tracks))).tolist()
-            count = np.bincount(owner, minlength=len(self.tracks)).tolist()
             cols = np.arange(len(batch))
             for status in (CONFIRMED, TENTATIVE):
                 members = [gi for gi, tr in enumerate(self.tracks) if tr.status == status]
                 if not members or not free.any():
                     continue
-                cost = np.empty((len(members), len(batch)))
-                uses = np.empty((len(members), len(batch), 4), dtype=bool)
-                for row, gi in enumerate(members):
-                    h0, nh = first[gi], count[gi]
-                    if nh == 1:
-                        cost[row], uses[row] = C[h0], U[h0]
-                    else:  # the best hypothesis per detection (the first on a tie)
-                        best = h0 + np.argmin(C[h0:h0 + nh], axis=0)
-                        cost[row], uses[row] = C[best, cols], U[best, cols]
+                if all(count[gi] == 1 for gi in members):
+                    rows = [first[gi] for gi in members]
+                    cost, uses = C[rows], U[rows]
+                else:
+                    cost = np.empty((len(members), len(batch)))
+                    uses = np.empty((len(members), len(batch), 4), dtype=bool)
+                    for row, gi in enumerate(members):
+                        h0, nh = first[gi], count[gi]
+                        if nh == 1:
+                            cost[row], uses[row] = C[h0], U[h0]
+                        else:  # the best hypothesis per detection (the first on a tie)
+                            best = h0 + np.argmin(C[h0:h0 + nh], axis=0)
+                            cost[row], uses[row] = C[best, cols], U[best, cols]
                 if status == CONFIRMED:
                     seen_by_confirmed |= (cost < INFEASIBLE).any(axis=0)
                 cost[:, ~free] = INFEASIBLE
