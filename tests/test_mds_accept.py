@@ -53,6 +53,29 @@ def test_herm_lines_at_800_m_with_24_frames():
     _herm_case(800.0, 530000, 24)
 
 
+def test_bird_at_prf_over_10_is_no_herm():
+    """Blind rates (docs/mds.md section 3): the one miss of the fresh mixed set before them,
+    a simulated bird (seed 98019: 435 m, 19 dB, 64 chirps, 32 frames) on which the comb at
+    83.5 rev/s = PRF/10 scored 10.6 and called it a drone."""
+    rng = np.random.default_rng(98019)
+    r = float(rng.uniform(200, 800))  # as simeval.evaluate draws it
+    recs, rows, info = simeval.simulate_track("bird", r, 64, 32, 98019, rng=rng)
+    res = analyze(info["config"], recs, rows)
+    assert not res.herm.found, res.herm.score_z
+    assert res.cls == "bird", res.cls
+
+
+def test_bird_next_to_prf_over_8_is_no_herm():
+    """Blind rates (docs/mds.md section 3): a simulated bird (251 m, 36 dB, 8.1 Hz wing beat;
+    64 chirps, 64 frames) whose comb and flash statistics peak near PRF/8 = 104.2 rev/s
+    scored 10.0 there, above the threshold, without the blind-rate set."""
+    rng = np.random.default_rng(640003)
+    recs, rows, info = simeval.simulate_track("bird", 251.0, 64, 64, 640003, rng=rng, anchor="middle")
+    res = analyze(info["config"], recs, rows)
+    assert not res.herm.found, res.herm.score_z
+    assert res.cls != "drone", res.cls
+
+
 @pytest.mark.parametrize("n", [64, 256])
 def test_speed_resolution_measured_on_the_heat_map(n):
     """Rayleigh resolution (peak to first null of the body line) on the simulated map:
