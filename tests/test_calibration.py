@@ -158,3 +158,22 @@ def test_calibrate_command_reports_bad_capture(tmp_path, capsys):
     assert main(["calibrate", str(tmp_path / "nothing"), "--out", str(out), "--no-progress"]) == 2
     assert "not found" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_stage_accepts_calibration_object(cfg, geom, tmp_path):
+    """The live chain hands the angle stage a Calibration in memory: same angles as from the
+    file, and one that does not fit the configuration is refused by name."""
+    dets, tr = boresight_flight(cfg, geom, seed=5, n=60)
+    cal = estimate_calibration(dets, cfg, tr)
+    cal.save(tmp_path / "cal.json")
+    from_file = flight_errors(cfg, *next_flight(cfg, geom, OFFSETS, 9), cal_path=tmp_path / "cal.json")
+    from_obj = flight_errors(cfg, *next_flight(cfg, geom, OFFSETS, 9), cal_path=cal)
+    assert np.allclose(from_file[0], from_obj[0], atol=1e-9) and np.allclose(from_file[1], from_obj[1], atol=1e-9)
+    bad = Calibration.identity(cfg)
+    bad.carrier_hz = 5.8e9
+    with pytest.raises(InputError, match="carrier_hz"):
+        AngleStage(SimpleNamespace(cfg=cfg, calibration=bad))
+    bad = Calibration.identity(cfg)
+    bad.channels = ("ref", "az1", "az2", "el1", "elX")
+    with pytest.raises(InputError, match="channels"):
+        AngleStage(SimpleNamespace(cfg=cfg, calibration=bad))

@@ -429,3 +429,57 @@ def test_mainlobe_vectorised_equals_single():
     for i in range(6):
         a1, g1 = ml.combine(P[i], dd[i], dr[i])
         assert np.allclose(a[i], a1) and math.isclose(G[i], g1, rel_tol=1e-12)
+
+
+def test_candidate_search_equals_direct_form(geom, est, rng=np.random.default_rng(3)):
+    """The search's GEMM form over the candidate table (J = phi'Q phi + 2 c'Q phi + c'Q c)
+    against the direct per-candidate GLS residual r'Wr, and its K best against a full sort."""
+    N = 9
+    phi = rng.uniform(-np.pi, np.pi, (N, 4))
+    rho = 10 ** rng.uniform(1.0, 3.0, (N, 5))
+    e = est.estimate(phi, rho)  # far field: the costs are the ranked ones
+    W = phase_weight(rho)
+    A = geom.design
+    unw = phi[:, None, :] + 2 * math.pi * est.cands[None]
+    F = np.einsum("ia,nij,jb->nab", A, W, A)
+    B = np.linalg.solve(F, np.einsum("ia,nij->naj", A, W))
+    uw = np.einsum("naj,nmj->nma", B, unw)
+    r = unw - uw @ A.T
+    J = np.einsum("nmi,nij,nmj->nm", r, W, r)
+    J[np.sum(uw ** 2, axis=-1) > 1.05] = np.inf
+    ref = np.sort(J, axis=1)[:, :est.k_best]
+    assert np.allclose(e.cand_cost, ref, rtol=1e-9, atol=1e-8)
+    k0 = np.argmin(J, axis=1)
+    assert np.array_equal(e.n, est.cands[k0])
+    assert np.allclose(e.cand_uw[:, 0], uw[np.arange(N), k0], atol=1e-12)
+
+
+def _bench_frames(cfg, n):
+    from mlbiradar.mlbi.bench import _frames
+    return _frames(cfg, n, np.random.default_rng(0))
+
+
+def test_bounded_history_same_online_outputs(cfg):
+    """Live use: a bounded history keeps memory bounded and gives the same per-frame
+    angles as the unbounded (offline) stage."""
+    import copy
+    frames = _bench_frames(cfg, 60)
+    frames2 = copy.deepcopy(frames)
+    ctx = SimpleNamespace(cfg=cfg, out_dir=None, calibration=None, truth=None)
+    full, live = AngleStage(ctx), AngleStage(SimpleNamespace(**vars(ctx), angle_history_frames=5))
+    assert live.history_frames == 5 and full.history_frames is None
+    most = 0
+    for f1, f2 in zip(frames, frames2):
+        full.frame(ctx, None, f1)
+        live.frame(ctx, None, f2)
+        for a, b in zip(f1, f2):
+            assert (a.azimuth_deg, a.elevation_deg, a.extra["n2"], a.extra["angle_sigma_deg"]) == \
+                (b.azimuth_deg, b.elevation_deg, b.extra["n2"], b.extra["angle_sigma_deg"])
+        most = max(most, len(live.dets))
+    n = len(frames[0])
+    assert len(full.dets) == 60 * n and most <= 2 * 5 * n
+    res = live.smooth()  # the end pass over what is held still works
+    assert len(res["t"]) == len(live.dets) and np.all(np.diff(res["t"]) >= 0)
+    assert AngleStage(ctx, history_frames="auto").history_frames == math.ceil(60.0 / cfg.frame_s)
+    with pytest.raises(Exception, match="angle_history_frames"):
+        AngleStage(ctx, history_frames=0)

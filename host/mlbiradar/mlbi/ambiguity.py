@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import List, Optional
+from typing import Dict, List, Optional
 
 import numpy as np
 
@@ -119,6 +119,11 @@ class PathState:
             self.delta = em.copy()
             bp = None
             choice = int(np.argmin(em))
+        elif K == 1 and self.delta.shape[-1] == 1 and not self.keep_back:
+            # one candidate now and one before: whatever the costs, the normalised state is
+            # the single entry 0 and the choice is that candidate (the common high-SNR case)
+            self.delta = np.zeros((1, 1))
+            choice = 0
         else:
             dt0 = t - self.t[-1]
             v = transition_cost(self.uw[-1], self.s2[-1], uw, s2, dt0, r)
@@ -195,10 +200,40 @@ class _Seq:
 
 class SequenceBuilder:
     """Greedy nearest-range association of detections into per-target sequences, usable
-    per frame (online) or on a whole list.  One detection per sequence per frame."""
+    per frame (online) or on a whole list.  One detection per sequence per frame.
+
+    ``seqs`` maps sequence number -> _Seq (numbers count up from 0).  Only sequences seen
+    within MAX_GAP_S can take a detection; they are kept in a live list, so a frame costs
+    O(live sequences), not O(all sequences ever started).  ``forget(t)`` (bounded, live
+    use) drops the sequences that can no longer be continued and trims every sequence's
+    history to what the range prediction needs."""
+
+    #: entries of a sequence's history kept by forget(): _Seq.predict looks 5 back
+    KEEP_HISTORY = 8
 
     def __init__(self):
-        self.seqs: List[_Seq] = []
+        self.seqs: Dict[int, _Seq] = {}
+        self._next = 0
+        self._live: List[int] = []
+        self._t_max = -math.inf
+
+    def _live_at(self, t: float) -> List[int]:
+        if t >= self._t_max:
+            # time never goes back: a sequence past the gap never comes back either
+            self._t_max = t
+            self._live = [k for k in self._live if t - self.seqs[k].t[-1] <= MAX_GAP_S]
+            return self._live
+        return [k for k, s in self.seqs.items() if t - s.t[-1] <= MAX_GAP_S]  # out-of-order input
+
+    def forget(self, t: float) -> None:
+        """Drop sequences dead at time t (no longer in the live list) and trim the others."""
+        live = set(self._live_at(t))
+        for k in [k for k in self.seqs if k not in live]:
+            del self.seqs[k]
+        n = self.KEEP_HISTORY
+        for s in self.seqs.values():
+            if len(s.t) > 2 * n:
+                del s.ids[:-n], s.t[:-n], s.r[:-n], s.vr[:-n]
 
     def add_frame(self, idx: List[int], t: float, r: np.ndarray, vr: np.ndarray,
                   cand_uw: Optional[List[np.ndarray]] = None) -> List[int]:
@@ -206,7 +241,7 @@ class SequenceBuilder:
         cand_uw: per detection its candidate directions (K, 2): two targets in one range
         gate are told apart by how far their nearest candidate is from each sequence's
         last direction (ANGLE_WEIGHT_M of range mismatch per ANGLE_SCALE of (u, w))."""
-        live = [k for k, s in enumerate(self.seqs) if t - s.t[-1] <= MAX_GAP_S]
+        live = self._live_at(t)
         pairs = []
         for k in live:
             s = self.seqs[k]
@@ -229,8 +264,10 @@ class SequenceBuilder:
             out[j] = k
         for j in range(len(idx)):
             if out[j] == -1:
-                self.seqs.append(_Seq())
-                out[j] = len(self.seqs) - 1
+                self.seqs[self._next] = _Seq()
+                self._live.append(self._next)
+                out[j] = self._next
+                self._next += 1
             s = self.seqs[out[j]]
             s.ids.append(idx[j])
             s.t.append(float(t))

@@ -40,7 +40,7 @@ from ..config import RadarConfig
 from ..errors import InputError, read_json
 from ..types import Detection
 from .geometry import ArrayGeometry, xyz_to_azel, wrap
-from .estimator import phase_covariance
+from .estimator import phase_covariance, phase_weight
 from .phase import channel_snr, detection_phases
 
 FORMAT = "mlbiradar-angle-calibration"
@@ -81,6 +81,29 @@ class Calibration:
         return cls(tuple(cfg.channel_names), cfg.carrier_hz, [list(p) for p in cfg.rx_positions_m],
                    list(cfg.tx_position_m), np.zeros(5), np.zeros(5), np.ones(5), np.zeros(5),
                    source={"method": "identity"})
+
+    def check(self, cfg: RadarConfig, where="calibration") -> None:
+        """Refuse (InputError naming the key and value) a calibration that does not fit cfg:
+        other channel names, carrier, antenna or TX positions, or non-finite values -- the
+        checks of load_calibration, for an object handed over in memory (live chain)."""
+        if list(self.channels) != list(cfg.channel_names):
+            raise InputError(where, "channels", f"channel names do not fit the capture ({list(cfg.channel_names)})",
+                             value=list(self.channels))
+        if not abs(float(self.carrier_hz) - cfg.carrier_hz) <= CARRIER_REL_TOL * cfg.carrier_hz:
+            raise InputError(where, "carrier_hz", f"calibrated at another carrier (capture: {cfg.carrier_hz:.6f} Hz)",
+                             value=self.carrier_hz)
+        if (not _is_matrix(self.rx_positions_m, 5, 3)
+                or np.max(np.abs(np.asarray(self.rx_positions_m, float) - np.asarray(cfg.rx_positions_m))) > POSITION_TOL_M):
+            raise InputError(where, "rx_positions_m", f"antenna geometry does not fit the capture "
+                             f"({[list(p) for p in cfg.rx_positions_m]})", value=self.rx_positions_m)
+        if (not _is_matrix([self.tx_position_m], 1, 3)
+                or np.max(np.abs(np.asarray(self.tx_position_m, float) - np.asarray(cfg.tx_position_m))) > POSITION_TOL_M):
+            raise InputError(where, "tx_position_m", f"TX position does not fit the capture ({list(cfg.tx_position_m)})",
+                             value=self.tx_position_m)
+        for key, v, positive in (("phase_offset_rad", self.phase_offset_rad, False), ("gain", self.gain, True)):
+            a = np.asarray(v, float)
+            if a.shape != (5,) or not np.all(np.isfinite(a)) or (positive and np.any(a <= 0)):
+                raise InputError(where, key, "must be 5 finite values" + (" > 0" if positive else ""), value=v)
 
     def to_json(self) -> Dict[str, Any]:
         names = list(self.channels)
@@ -388,6 +411,15 @@ def estimate_calibration(dets: Sequence[Detection], cfg: RadarConfig, gnss=None,
         dev = wrap(jack - _circ_mean_rows(jack))
         n_b = len(blocks)
         jack_cov = (n_b - 1) / n_b * dev.T @ dev
+        # a line misplaced by dx moves a pair's phases along its baseline vector a
+        # (A[:, 0] for az, A[:, 1] for el): take the jackknife spread of that common
+        # component too, so that the short baseline gets its share even when its own
+        # five-block jackknife happens to come out small
+        for rows, col in (([0, 1], 0), ([2, 3], 1)):
+            a = geom.design[rows, col]
+            tj = dev[:, rows] @ a / (a @ a)
+            jack_cov[np.ix_(rows, rows)] = np.maximum(jack_cov[np.ix_(rows, rows)],
+                                                      (n_b - 1) / n_b * np.sum(tj ** 2) * np.outer(a, a))
     res = wrap(phi - geom.exact_phase(ref_pos))
     b, cov, keep_all, sxz, chi2dof = _fit_offsets(res, rho, R, geom, ok)
     if gnss is None and np.all(np.isfinite(cov)):
@@ -399,6 +431,15 @@ def estimate_calibration(dets: Sequence[Detection], cfg: RadarConfig, gnss=None,
     beta_se = np.r_[0.0, np.sqrt(np.diag(cov))]
     info.update(n_detections=len(dets), n_used=int(keep_all.sum()),
                 position_sigma_m=[float(sxz[0]), float(sxz[1])], fit_chi2_per_dof=chi2dof)
+    if np.all(np.isfinite(cov)):
+        # what the offsets' uncertainty does to an angle near boresight: the GLS map B of
+        # the estimator (independent of the SNR's scale) applied to their covariance
+        W = phase_weight(channel_snr([20.0], gain))[0]
+        AtW = geom.design.T @ W
+        B = np.linalg.inv(AtW @ geom.design) @ AtW
+        cuw = B @ cov @ B.T
+        info["offset_angle_sigma_deg"] = {"azimuth": math.degrees(math.sqrt(cuw[0, 0])),
+                                          "elevation": math.degrees(math.sqrt(cuw[1, 1]))}
     cal = Calibration(tuple(cfg.channel_names), cfg.carrier_hz, [list(p) for p in cfg.rx_positions_m],
                       list(cfg.tx_position_m), beta, beta_se, gain, gain_se, source=info)
     cal.phase_offset_cov_rad2 = cov

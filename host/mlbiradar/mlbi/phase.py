@@ -102,6 +102,7 @@ class MainLobe:
 
     def __init__(self, range_window: np.ndarray, doppler_window: np.ndarray):
         self.Nr, self.Nd = len(range_window), len(doppler_window)
+        self._Ndr = np.array([self.Nd, self.Nr], float)[:, None, None]
         self.cr = _cosine_fit(range_window)
         self.cd = _cosine_fit(doppler_window)
         l = np.arange(-1, 2)
@@ -128,8 +129,12 @@ class MainLobe:
 
     def combine_many(self, patches: np.ndarray, dd: np.ndarray, dr: np.ndarray):
         """Vectorised combine: patches (N, 5, 3, 3) -> amplitudes (N, 5), gains (N,)."""
-        pd = self.pattern(dd, self.Nd, self.cd)  # (N, 3)
-        pr = self.pattern(dr, self.Nr, self.cr)
+        # both axes' patterns from one Dirichlet evaluation (as pattern(), stacked)
+        D = _dirichlet(np.stack([np.asarray(dd, float), np.asarray(dr, float)])[..., None] - np.arange(-2, 3),
+                       self._Ndr)
+        (a0d, a1d), (a0r, a1r) = self.cd, self.cr
+        pd = a0d * D[0, :, 1:4] - a1d / 2 * (D[0, :, 2:5] + D[0, :, 0:3])  # (N, 3)
+        pr = a0r * D[1, :, 1:4] - a1r / 2 * (D[1, :, 2:5] + D[1, :, 0:3])
         p = (pd[:, :, None] * pr[:, None, :]).reshape(-1, 9)  # kron per row
         Ci_p = p @ self.Cinv.T
         den = np.sum(p.conj() * Ci_p, axis=1).real

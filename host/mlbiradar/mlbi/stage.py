@@ -31,6 +31,7 @@ from typing import Dict, List
 
 import numpy as np
 
+from ..errors import InputError
 from ..types import Detection
 from .ambiguity import PathState, SequenceBuilder, consistency_mask, line_posterior, rts_smooth, viterbi
 from .calibration import Calibration, load_calibration
@@ -55,14 +56,49 @@ P_LINE_MIN = 0.9
 USE_MAINLOBE = True
 
 
+def _median_s2(cov: np.ndarray) -> float:
+    """Median over the candidates of the mean (u, w) variance, trace(cov) / 2 -- what
+    np.median(np.trace(cov, axis1=1, axis2=2) / 2) gives, without its per-call overhead."""
+    s = np.sort((cov[:, 0, 0] + cov[:, 1, 1]) / 2)
+    n = len(s)
+    return float(s[n // 2]) if n % 2 else float((s[n // 2 - 1] + s[n // 2]) / 2)
+
+
+#: live use: seconds of history the stage keeps for its end() pass (history_frames="auto")
+LIVE_HISTORY_S = 60.0
+
+
 class AngleStage:
-    def __init__(self, ctx):
+    """``ctx.calibration``: None (identity), a calibration file path, or a
+    :class:`~mlbiradar.mlbi.calibration.Calibration` (checked against ``ctx.cfg`` either
+    way).  ``history_frames`` (or ``ctx.angle_history_frames``): None keeps every frame
+    (offline: end() re-decides the whole capture); an int N, or "auto" (LIVE_HISTORY_S of
+    frames at cfg.frame_s), bounds the memory for live use: the per-detection and per-group
+    records of frames older than the last N are dropped (amortised, when 2N are held) and so
+    are sequences that can no longer continue.  The online (per-frame) outputs do not depend
+    on it -- only what a final end() sees does."""
+
+    def __init__(self, ctx, history_frames=None):
         self.cfg = ctx.cfg
         self.geom = ArrayGeometry.from_config(self.cfg)
         self.est = MLBIEstimator(self.geom)
         self.A = self.geom.design
-        self.cal = (load_calibration(ctx.calibration, self.cfg) if getattr(ctx, "calibration", None)
-                    else Calibration.identity(self.cfg))
+        cal = getattr(ctx, "calibration", None)
+        if isinstance(cal, Calibration):
+            cal.check(self.cfg)
+            self.cal = cal
+        else:
+            self.cal = load_calibration(cal, self.cfg) if cal else Calibration.identity(self.cfg)
+        if history_frames is None:
+            history_frames = getattr(ctx, "angle_history_frames", None)
+        if history_frames == "auto":
+            history_frames = max(1, math.ceil(LIVE_HISTORY_S / self.cfg.frame_s))
+        if history_frames is not None and (isinstance(history_frames, bool) or not isinstance(history_frames, int)
+                                           or history_frames < 1):
+            raise InputError(None, "angle_history_frames", "must be a positive integer, 'auto' or None",
+                             value=history_frames)
+        self.history_frames = history_frames
+        self._frame_starts: List[tuple] = []  # (first detection, first group) of each held frame
         self.seqs = SequenceBuilder()
         self._ml = None
         self._mti_key = None
@@ -82,7 +118,7 @@ class AngleStage:
     def _n_for(self, phi, uw, r):
         """Integer unwrapping that puts phi (..., 4) next to the phases of direction uw."""
         r = np.asarray(r, float)
-        pred = self.A @ uw + self.geom.near_field_term(np.full(r.shape, uw[0]), np.full(r.shape, uw[1]), r)
+        pred = self.A @ uw + self.geom.near_field_term(uw[0], uw[1], r)
         return np.round((pred - phi) / (2 * math.pi)).astype(int)
 
     @staticmethod
@@ -200,19 +236,41 @@ class AngleStage:
             comb[todo], gain[todo] = a, G
         return comb, gain
 
+    def _forget(self, t: float) -> None:
+        """Bounded history: keep the last history_frames frames' records (renumbered)."""
+        H = self.history_frames
+        if H is None or len(self._frame_starts) <= 2 * H:
+            return
+        d0, g0 = self._frame_starts[-H]
+        self._frame_starts = [(d - d0, g - g0) for d, g in self._frame_starts[-H:]]
+        del self.dets[:d0], self.d_phi[:d0], self.d_own[:d0]
+        self.d_group = [gi - g0 if gi >= 0 else -1 for gi in self.d_group[d0:]]
+        del self.groups[:g0]
+        for g in self.groups:
+            g["prim"] -= d0
+            g["members"] = [m - d0 for m in g["members"]]
+        self.seqs.forget(t)
+        for sq in self.seqs.seqs.values():
+            sq.ids = [i - g0 for i in sq.ids if i >= g0]
+
     def frame(self, ctx, products, detections: List[Detection]) -> None:
+        if self.history_frames is not None:
+            self._frame_starts.append((len(self.dets), len(self.groups)))
+            if detections:
+                self._forget(float(detections[0].t_s))
         if not detections:
             return
         comb, mgain = self._mainlobe(ctx, products, detections)
         phi, _ = detection_phases(detections, self.cal.phase_offset_rad, self.cal.gain, comb)
         ok = np.all(np.isfinite(phi), axis=1)
-        rho = channel_snr([d.snr_db for d in detections], self.cal.gain) * mgain[:, None]
-        for d, gm, cv in zip(detections, mgain, comb):
-            d.extra["mainlobe_gain"] = float(gm)
-            if np.all(np.isfinite(cv)):
+        snr = np.array([d.snr_db for d in detections], float)
+        rho = channel_snr(snr, self.cal.gain) * mgain[:, None]
+        fin = np.all(np.isfinite(comb), axis=1).tolist()
+        for d, gm, cv, f in zip(detections, mgain.tolist(), comb, fin):
+            d.extra["mainlobe_gain"] = gm
+            if f:
                 d.extra["mainlobe_channels"] = cv  # raw (uncalibrated) combined vector
-        r = np.array([d.range_m for d in detections])
-        snr = np.array([d.snr_db for d in detections])
+        r = np.array([d.range_m for d in detections], float)
         e = self.est.estimate(np.where(ok[:, None], phi, 0.0), rho, r, angles=False)
         base = len(self.dets)
         for j, d in enumerate(detections):
@@ -262,8 +320,7 @@ class AngleStage:
             seq = self.seqs.seqs[sid]
             if seq.path is None:
                 seq.path = PathState()
-            s2 = np.trace(g["cov"], axis1=1, axis2=2) / 2
-            k = seq.path.step(g["cost"], g["uw"], float(np.median(s2)), g["t"], g["r"])
+            k = seq.path.step(g["cost"], g["uw"], _median_s2(g["cov"]), g["t"], g["r"])
             g["online_k"] = k
             seq.last_uw = g["uw"][k]
             self._apply(gi, k, valid=True)
@@ -305,7 +362,7 @@ class AngleStage:
             ii = np.flatnonzero(seq == sid)  # in time order already
             cost = np.stack([G[i]["cost"] for i in ii])
             uw = np.stack([G[i]["uw"] for i in ii])
-            s2 = np.array([np.median(np.trace(G[i]["cov"], axis1=1, axis2=2) / 2) for i in ii])
+            s2 = np.array([_median_s2(G[i]["cov"]) for i in ii])
             t = np.array([G[i]["t"] for i in ii])
             r = np.array([G[i]["r"] for i in ii])
             kk[ii] = viterbi(cost, uw, s2, t, r) if len(ii) >= 2 else np.argmin(cost, axis=1)
