@@ -194,7 +194,7 @@ class _TrainSum:
         self.xp = np.zeros((nd + 2 * od, W))  # padded map (pad columns zeroed every call)
         n = self.xp.size
         parts = [(w.bit_length() - 1) for w in (2 * od + 1, 2 * orr + 1, 2 * gr + 1)]
-        self.scratch = [np.empty(n) for _ in range(max(max(parts), 1))]
+        self.scratch = [np.zeros(n) for _ in range(max(max(parts), 1))]
         free = max(parts[0], parts[2])  # scratch not used by the Doppler or guard-range parts
         self.d_guard = self.scratch[free] if free < len(self.scratch) else np.empty(nd * W)
         self.d_outer = np.empty(nd * W)
@@ -225,7 +225,9 @@ class _TrainSum:
         # an output near a row's end mixes in the next row, but only columns < nr are kept.
         # The guard first: its Doppler sums sit in a scratch array the outer pass reuses
         n = nd * W - 2 * orr
-        _sliding_sums(self.d_guard, [(orr - gr, 2 * gr + 1)], 1, n, [self.r_guard], self.scratch)
+        # (only the nd * W sums just written: d_guard may be a longer scratch array whose tail
+        # holds whatever an earlier pass left there)
+        _sliding_sums(self.d_guard[:nd * W], [(orr - gr, 2 * gr + 1)], 1, n, [self.r_guard], self.scratch)
         _sliding_sums(self.d_outer, [(0, 2 * orr + 1)], 1, n, [self.r_outer], self.scratch)
         a = self.r_outer.reshape(nd, W)[:, :nr]
         b = self.r_guard[:nd * W].reshape(nd, W)[:, :nr]
