@@ -41,15 +41,16 @@ def test_herm_lines_and_rotor_rate_on_simulated_quadcopter(range_m, seed, n_fram
     """256 chirps per frame, a -20 dBsm quadcopter (4 rotors x 2 blades, 85-130 rev/s, the
     simulator's default blade RCS fraction 0.05), back-to-back frames: HERM lines found and
     the rotor rate within 5 % of the true mean.  docs/mds.md gives the detection probability
-    against range (4/4 at 300-600 m with 6 frames; 9/11 at 650-750 m with 12)."""
+    against range (4/4 at 300-600 m with 6 frames; 8/11 at 650-750 m with 12)."""
     _herm_case(range_m, seed, n_frames)
 
 
 @pytest.mark.slow
 def test_herm_lines_at_800_m_with_24_frames():
-    """800 m, 24 frames (3.7 s of 256-chirp frames).  The detection probability there is
-    3/6 (docs/mds.md): this seed is a regression case, not a claim that every 800 m track is
-    found; the rate must still be within 5 % and the threshold must hold."""
+    """800 m, 24 frames (3.7 s of 256-chirp frames).  The detection probability at 800 m is
+    about one half at 3.7 s and two thirds at 11 s (docs/mds.md: 3/6 and 6/13 at 24 frames,
+    9/13 at 72 frames on fresh seeds), not the issue's "every track": this seed is a
+    regression case of a found one; the rate must be within 5 %."""
     _herm_case(800.0, 530000, 24)
 
 
