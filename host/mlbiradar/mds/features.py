@@ -9,6 +9,7 @@ powers are taken relative to the noise (the maps are noise-normalised) or to the
 feature            meaning
 =================  ==========================================================================
 herm_z             HERM statistic of herm.estimate (track-integrated comb + flash statistics), clipped
+herm_found         (not a model input) the estimator's HERM decision, used by classify.decide
 body_snr_db        median body peak over noise (dB)
 near_rel_db        excess power within 0.6..5 m/s of the body / body peak (dB): wings, limbs
 far_rel_db         excess power beyond 5 m/s of the body / body peak (dB): the aliased HERM
