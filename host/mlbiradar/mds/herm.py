@@ -34,6 +34,8 @@ Estimator (per frame, then integrated over the track):
    their number (the matched filter for equal lines in white noise), teeth near the body
    skipped; *flash autocorrelation* -- the body tone removed, the intensity ``|y|^2``
    autocorrelated, the mean correlation at lags m / (f PRI) taken (the flash train in time);
+   rates near PRF/q whose teeth fold into few groups are blind (:func:`blind_rates`: no
+   evidence there; their heavy-tailed comb gave false detections on birds);
 3. *track-before-detect* (:func:`track_rate`): the per-frame sums are added along the best
    path through the rate grid that drifts at most :data:`RATE_DRIFT_PER_S` per second (the
    flight controller changes rotor rates by ~1 %: a frame average smears the high
