@@ -252,7 +252,8 @@ class SequenceBuilder:
                 if d <= gate:
                     score = d
                     if cand_uw is not None and s.last_uw is not None:
-                        da = float(np.min(np.linalg.norm(cand_uw[j] - s.last_uw, axis=1)))
+                        dd = cand_uw[j] - s.last_uw  # nearest candidate: sqrt of the least squared norm
+                        da = math.sqrt(float(np.min(dd[:, 0] * dd[:, 0] + dd[:, 1] * dd[:, 1])))
                         score += ANGLE_WEIGHT_M * min(1.0, da / ANGLE_SCALE)
                     pairs.append((score, k, j))
         out = [-1] * len(idx)

@@ -56,7 +56,11 @@ def phase_weight(rho: np.ndarray) -> np.ndarray:
     dinv = 1.0 / var[..., 1:]
     s = var[..., 0]
     corr = (s / (1.0 + s * dinv.sum(-1)))[..., None, None] * dinv[..., :, None] * dinv[..., None, :]
-    return dinv[..., :, None] * np.eye(4) - corr
+    # D^-1 - corr, the diagonal added in place (the same sums as with an identity matrix)
+    W = np.negative(corr, out=corr)
+    i = np.arange(4)
+    W[..., i, i] += dinv
+    return W
 
 
 @dataclass
@@ -170,8 +174,9 @@ class MLBIEstimator:
         cand_uw = uw_k[rows, order]
         cand_n = cand_n[rows, order]
         best_uw = cand_uw[:, 0]
-        u = np.clip(best_uw[:, 0], -1, 1)
-        w = np.clip(best_uw[:, 1], -1, 1)
+        # clip to [-1, 1] (maximum/minimum: the same values as np.clip, less call overhead)
+        u = np.minimum(np.maximum(best_uw[:, 0], -1.0), 1.0)
+        w = np.minimum(np.maximum(best_uw[:, 1], -1.0), 1.0)
         az = el = s_az = s_el = None
         if angles:
             az, el = uw_to_azel(u, w)

@@ -167,7 +167,9 @@ class AngleStage:
         cost = e.cand_cost[prim].copy()
         uw_p = e.cand_uw[prim]
         if not members:
-            return cost, uw_p.copy(), np.broadcast_to(e.cov_uw[prim], (K, 2, 2)).copy(), np.zeros((K, 0), bool)
+            cov = np.empty((K, 2, 2))
+            cov[:] = e.cov_uw[prim]
+            return cost, uw_p.copy(), cov, np.zeros((K, 0), bool)
         F = e.F[prim]
         mm = np.asarray(members)
         W = e.W[mm]  # (M, 4, 4)
@@ -283,14 +285,15 @@ class AngleStage:
         idx = np.flatnonzero(ok)
         idx = idx[np.argsort(r[idx], kind="stable")]
         grps: List[List[int]] = []
-        for j in idx:
-            if grps and r[j] - r[grps[-1][-1]] <= GROUP_RANGE_M:
-                grps[-1].append(int(j))
+        rl, snrl = r.tolist(), snr.tolist()  # Python floats: cheaper to index one by one
+        for j in idx.tolist():
+            if grps and rl[j] - rl[grps[-1][-1]] <= GROUP_RANGE_M:
+                grps[-1].append(j)
             else:
-                grps.append([int(j)])
+                grps.append([j])
         prims = []
         for g in grps:
-            remaining = sorted(g, key=lambda j: -snr[j])
+            remaining = sorted(g, key=lambda j: -snrl[j])
             while remaining:
                 # the strongest look and every other look that fits its best candidate;
                 # looks that do not fit are another target at this range: next sub-group
