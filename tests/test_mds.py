@@ -89,6 +89,33 @@ def test_blind_rates_are_the_small_denominator_fractions_of_the_prf():
     assert 0.05 < blind.mean() < 0.15  # docs/mds.md: 11.9 %
 
 
+def test_long_track_is_also_tested_window_by_window():
+    """A hovering drone whose rotors are seen for 24 frames and then not (the same gate, the
+    blades gone): the whole 48-frame track's statistic is diluted below the threshold, its
+    first 24-frame window passes; a 48-frame track without rotors passes in no window."""
+    cfg = RadarConfig(chirps_per_frame=256)
+
+    def track(blades_first, blades_last, seed=301):
+        rng = np.random.default_rng(seed)
+        a = synth.drone(cfg, rng, n_frames=24, snr_db=24, hover=True, blade_to_body=blades_first,
+                        rotor_rate_hz=100.0)
+        b = synth.drone(cfg, rng, n_frames=24, snr_db=24, hover=True, blade_to_body=blades_last,
+                        rotor_rate_hz=100.0, t0=a.records[-1].t_s + cfg.frame_s)
+        recs = a.records + b.records
+        x = np.stack([r.x for r in recs])
+        m = maps.build_map(cfg, x, [r.noise_power for r in recs], [r.t_s for r in recs], pad=herm.PAD,
+                           ref_speed_mps=[r.radial_velocity_mps for r in recs])
+        return x, m, [r.noise_power for r in recs]
+
+    x, m, npow = track(0.35, 1e-6)
+    assert not herm.estimate(cfg, x, m, noise_power=npow).found
+    h = herm.estimate_track(cfg, x, m, noise_power=npow)
+    assert h.found and h.window == [0, herm.WINDOW_FRAMES]
+    assert abs(h.rotor_rate_hz / 100.0 - 1) < 0.05
+    x, m, npow = track(1e-6, 1e-6)
+    assert not herm.estimate_track(cfg, x, m, noise_power=npow).found
+
+
 def test_herm_not_found_in_noise_and_clutter():
     cfg = RadarConfig(chirps_per_frame=256)
     for seed in range(4):

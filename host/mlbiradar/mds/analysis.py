@@ -71,7 +71,7 @@ def analyze(cfg: RadarConfig, records: Sequence[Record], rows: Sequence[Mapping[
     else:
         ref = np.asarray(ref_speed_mps, float)
     m = maps.build_map(cfg, x, npow, t, win=window, pad=herm.PAD, ref_speed_mps=ref)
-    h = herm.estimate(cfg, x, m, noise_power=npow)
+    h = herm.estimate_track(cfg, x, m, noise_power=npow)
     f = feat.features(m, h, rows)
     if not rows:
         # no track (a gate and a time span): the radial body speed stands in for the

@@ -53,7 +53,7 @@ assumption).
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
 from typing import List, Optional, Tuple
 
@@ -97,6 +97,12 @@ BLIND_MIN_GROUPS = 10
 #: bin a synthetic clutter track still scored 9.4 at 83.6 rev/s; with 13 Hz at 64 chirps a
 #: simulated bird scored 9.0 at 105.0 rev/s, next to PRF/8 (docs/mds.md)
 BLIND_GROUP_HZ = 13.0
+#: long tracks (more than WINDOW_FRAMES frames of at least WINDOW_MIN_CHIRPS chirps) are
+#: also tested window by window, WINDOW_FRAMES frames moved by WINDOW_STEP
+#: (:func:`estimate_track`; calibrated on rotor-free tracks of 48-96 frames, docs/mds.md)
+WINDOW_FRAMES = 24
+WINDOW_STEP = 12
+WINDOW_MIN_CHIRPS = 256
 #: a tooth is a visible HERM line when its frame-averaged excess is this many sigma
 LINE_SIGMA = 4.0
 #: largest relative drift of the flash rate per second the track-before-detect follows:
@@ -130,6 +136,9 @@ class HermResult:
     lines: List[Tuple[int, float, float]] = field(default_factory=list)
     n_lines: int = 0
     per_frame_rotor_hz: List[float] = field(default_factory=list)
+    #: [first frame, frames] of the window of a long track that found the lines
+    #: (:func:`estimate_track`); None when the whole track was used
+    window: Optional[List[int]] = None
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -477,3 +486,33 @@ def estimate(cfg: RadarConfig, x: np.ndarray, m: MdsMap, *, n_blades: int = N_BL
                       line_spacing_mps=f_hat * cfg.wavelength_m / 2, n_blades_assumed=n_blades,
                       n_rotors=n_rot, rotor_rates_hz=rotor_rates, lines=lines,
                       n_lines=len(lines), per_frame_rotor_hz=per_frame)
+
+
+def estimate_track(cfg: RadarConfig, x: np.ndarray, m: MdsMap, *, noise_power=None, **kw) -> HermResult:
+    """HERM analysis of a whole track and, when it is long, of its windows.
+
+    The track-before-detect statistic grows with the frame count only while its path keeps
+    to a rotor; at 800 m a rotor's rates wander off the path within seconds and the sum
+    over a long track stops growing (docs/mds.md, section 3).  A tracked drone is seen for
+    many seconds, so a track of more than WINDOW_FRAMES frames (of at least
+    WINDOW_MIN_CHIRPS chirps) is also tested on every window of WINDOW_FRAMES frames (3.7 s
+    at 256 chirps) moved by WINDOW_STEP; the lines are found when the whole track or any
+    window passes the threshold, and the rate is that of the best window.  The false-alarm
+    rate of this "any window" test was measured directly on rotor-free tracks of 48-96
+    frames (docs/mds.md), not derived from the single test's."""
+    x = np.asarray(x)
+    h = estimate(cfg, x, m, noise_power=noise_power, **kw)
+    f_, _, n = x.shape
+    if h.found or n < WINDOW_MIN_CHIRPS or f_ <= WINDOW_FRAMES:
+        return h
+    npow = None if noise_power is None else np.asarray(noise_power, float).reshape(f_)
+    best = None
+    for a in range(0, f_ - WINDOW_FRAMES + 1, WINDOW_STEP):
+        sl = slice(a, a + WINDOW_FRAMES)
+        mw = replace(m, t_s=np.asarray(m.t_s)[sl], power=m.power[sl], body_speed_mps=m.body_speed_mps[sl],
+                     body_wraps=m.body_wraps[sl], body_snr_db=m.body_snr_db[sl])
+        hw = estimate(cfg, x[sl], mw, noise_power=None if npow is None else npow[sl], **kw)
+        hw.window = [a, WINDOW_FRAMES]
+        if best is None or hw.score_z > best.score_z:
+            best = hw
+    return best if best is not None and best.found else h
