@@ -77,6 +77,25 @@ def test_bird_next_to_prf_over_8_is_no_herm():
     assert res.cls != "drone", res.cls
 
 
+@pytest.mark.slow
+def test_herm_lines_at_800_m_long_observation():
+    """800 m, 48 back-to-back frames (7.4 s), 4096 samples per chirp (SNR compensation flat
+    with range), the drone at 800 m in the middle of the observation (739-862 m): HERM
+    lines found (the whole track or a 24-frame window, herm.estimate_track) and the rate
+    within 5 %.  docs/mds.md: 7/13 fresh tracks at 7.4 s, 11/13 at 11.1 s, 13/13 at 14.7 s
+    (seed 620009 is one of them; here its scenario is drawn for 48 frames, a shorter
+    flight of the same drone; 96 frames would take a minute to simulate)."""
+    rng = np.random.default_rng(620009)
+    recs, rows, info = simeval.simulate_track("drone", 800.0, 256, 48, 620009, rng=rng,
+                                              overrides={"rcs_dbsm": -20.0}, anchor="middle",
+                                              samples_per_chirp=4096)
+    res = analyze(info["config"], recs, rows)
+    truth = float(np.mean(info["rotor_rates_hz"]))
+    assert res.herm.found, res.herm
+    assert abs(res.herm.rotor_rate_hz / truth - 1) < 0.05, (res.herm.rotor_rate_hz, truth)
+    assert res.cls == "drone"
+
+
 @pytest.mark.parametrize("n", [64, 256])
 def test_speed_resolution_measured_on_the_heat_map(n):
     """Rayleigh resolution (peak to first null of the body line) on the simulated map:
