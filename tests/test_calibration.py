@@ -177,3 +177,20 @@ def test_stage_accepts_calibration_object(cfg, geom, tmp_path):
     bad.channels = ("ref", "az1", "az2", "el1", "elX")
     with pytest.raises(InputError, match="channels"):
         AngleStage(SimpleNamespace(cfg=cfg, calibration=bad))
+
+
+def test_noisy_gnss_log_is_weighted_by_its_error(cfg, geom):
+    """A GNSS log with 1 m (horizontal) / 1.5 m (vertical) white errors: the fit finds
+    those errors (variance component, grid 0, 1 cm .. 10 m) and its sigma covers the
+    offsets' error (measured on four seeds: position sigma 1.0 / 1.47 m, |error| <= 2.3 sigma)."""
+    dets, tr = boresight_flight(cfg, geom, seed=1)
+    rng = np.random.default_rng(101)
+    g = tr.copy()
+    g["x_m"] += rng.normal(0, 1.0, len(g))
+    g["z_m"] += rng.normal(0, 1.5, len(g))
+    cal = estimate_calibration(dets, cfg, g)
+    sx, sz = cal.source["position_sigma_m"]
+    assert 0.5 <= sx <= 2.0 and 0.75 <= sz <= 3.0, (sx, sz)
+    err = wrap(cal.phase_offset_rad - OFFSETS)
+    assert np.all(np.abs(err[1:]) <= 3 * cal.phase_offset_sigma_rad[1:]), (err, cal.phase_offset_sigma_rad)
+    assert np.all(cal.phase_offset_sigma_rad[1:] < 0.03)

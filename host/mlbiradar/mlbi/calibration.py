@@ -238,20 +238,27 @@ def _gls(r: np.ndarray, S: np.ndarray):
 
 
 def _fit_offsets(res: np.ndarray, rho: np.ndarray, R: np.ndarray, geom: ArrayGeometry,
-                 use: np.ndarray):
+                 use: np.ndarray, group: Optional[np.ndarray] = None):
     """Offsets of the four aux channels from per-detection residuals res (N, 4) (measured
-    minus predicted phase, wrapped): a GLS mean whose per-detection covariance is the
-    thermal one of the five channel SNRs rho (N, 5) -- including the reference channel
-    shared by all four differences (estimator.phase_covariance) -- plus the position-error
-    term of _position_cov, whose two standard deviations are estimated from the data (profile
-    likelihood over POS_SIGMA_GRID_M).  Iterated: unwrap next to the estimate, re-fit,
-    reject detections with chi^2 (4 dof) > OUTLIER_CHI2.  The weights matter: a 40 dB look
-    has a phase error 100 x smaller than a 0 dB one, so weighting by SNR (not by the
-    coherence rho / (1 + rho), which is ~1 for every detection) is what makes the estimate
-    as good as the data allow.  Returns (beta (4,), covariance (4, 4) scaled by the Birge
-    ratio when the scatter exceeds the model, kept mask, (sigma_x, sigma_z) m, chi2/dof)."""
-    keep = use & np.all(np.isfinite(res), axis=1)
+    minus predicted phase, wrapped): a GLS mean whose covariance is the thermal one of the
+    five channel SNRs rho (N, 5) -- including the reference channel shared by all four
+    differences (estimator.phase_covariance) -- plus the position-error term of
+    _position_cov, whose two standard deviations are estimated from the data (profile
+    likelihood over POS_SIGMA_GRID_M).  The looks of one frame (``group``: the frame
+    number) share one reference position, so its error is common to them: they are first
+    combined (thermal GLS) into one residual per frame, and the position term is added once
+    per frame; with no position error this is the same estimate as per detection.
+    Iterated: unwrap next to the estimate, re-fit, reject detections with chi^2 (4 dof) >
+    OUTLIER_CHI2.  The weights matter: a 40 dB look has a phase error 100 x smaller than a
+    0 dB one, so weighting by SNR (not by the coherence rho / (1 + rho), which is ~1 for
+    every detection) is what makes the estimate as good as the data allow.  Returns
+    (beta (4,), covariance (4, 4) scaled by the Birge ratio when the scatter exceeds the
+    model, kept mask, (sigma_x, sigma_z) m, chi2/dof)."""
+    fin = use & np.all(np.isfinite(res), axis=1)
+    keep = fin.copy()
+    group = np.arange(len(res)) if group is None else np.asarray(group)
     Sth = phase_covariance(rho)
+    Wth = np.linalg.inv(Sth)
     w = 1.0 / np.einsum("nii->ni", Sth)
     z0 = np.sum(np.where(keep[:, None], w * np.exp(1j * np.where(keep[:, None], res, 0.0)), 0), axis=0)
     beta = np.angle(z0)
@@ -263,23 +270,31 @@ def _fit_offsets(res: np.ndarray, rho: np.ndarray, R: np.ndarray, geom: ArrayGeo
         if keep.sum() < MIN_DETECTIONS // 2:
             break
         r = wrap(res[keep] - beta) + beta
-        Rk, Sk = R[keep], Sth[keep]
+        # one residual per frame: thermal GLS mean of its looks
+        _, gi = np.unique(group[keep], return_inverse=True)
+        G = int(gi.max()) + 1
+        Wg = np.zeros((G, 4, 4))
+        np.add.at(Wg, gi, Wth[keep])
+        bg = np.zeros((G, 4))
+        np.add.at(bg, gi, np.einsum("nij,nj->ni", Wth[keep], r))
+        Sg = np.linalg.inv(Wg)
+        rg = np.einsum("gij,gj->gi", Sg, bg)
+        Rg = np.bincount(gi, R[keep]) / np.bincount(gi)
         best = None
         for sx in grid:
-            S = Sk[None] + np.stack([_position_cov(geom, Rk, sx, sz) for sz in grid])
-            b, Cg, z, nll = _gls(r, S)
+            S = Sg[None] + np.stack([_position_cov(geom, Rg, sx, sz) for sz in grid])
+            _, _, _, nll = _gls(rg, S)
             j = int(np.argmin(nll))
             if best is None or nll[j] < best[0]:
                 best = (float(nll[j]), (float(sx), float(grid[j])))
         sxz = best[1]
-        S_all = Sth + _position_cov(geom, R, *sxz)
-        b, C, _, _ = _gls(r, S_all[keep])
+        b, C, zg, _ = _gls(rg, Sg + _position_cov(geom, Rg, *sxz))
         beta = wrap(b)
         e = wrap(res - beta)
+        S_all = Sth + _position_cov(geom, R, *sxz)
         z = np.einsum("ni,nij,nj->n", e, np.linalg.inv(S_all), e)
-        new = use & np.all(np.isfinite(res), axis=1) & (z <= OUTLIER_CHI2)
-        dof = 4 * int(keep.sum()) - 4
-        chi2dof = float(z[keep].sum() / max(dof, 1))
+        new = fin & (z <= OUTLIER_CHI2)
+        chi2dof = float(zg.sum() / max(4 * G - 4, 1))
         if np.array_equal(new, keep):
             break
         keep = new
@@ -350,6 +365,7 @@ def estimate_calibration(dets: Sequence[Detection], cfg: RadarConfig, gnss=None,
     t = np.array([d.t_s for d in dets])
     R = np.array([d.range_m for d in dets])
     snr = np.array([d.snr_db for d in dets])
+    frames = np.array([d.frame for d in dets])
     # the angle stage's main-lobe combined vectors when the detections went through it
     comb = np.array([d.extra.get("mainlobe_channels", np.full(5, np.nan + 0j)) for d in dets])
     mg = np.array([d.extra.get("mainlobe_gain", 1.0) if "mainlobe_channels" in d.extra else 1.0 for d in dets])
@@ -406,7 +422,7 @@ def estimate_calibration(dets: Sequence[Detection], cfg: RadarConfig, gnss=None,
             sel = np.ones(len(R), bool)
             sel[b] = False
             _, _, pos_j = fit_line(sel)
-            jack.append(_fit_offsets(wrap(phi - geom.exact_phase(pos_j)), rho, R, geom, sel)[0])
+            jack.append(_fit_offsets(wrap(phi - geom.exact_phase(pos_j)), rho, R, geom, sel, frames)[0])
         jack = np.array(jack)
         dev = wrap(jack - _circ_mean_rows(jack))
         n_b = len(blocks)
@@ -421,7 +437,7 @@ def estimate_calibration(dets: Sequence[Detection], cfg: RadarConfig, gnss=None,
             jack_cov[np.ix_(rows, rows)] = np.maximum(jack_cov[np.ix_(rows, rows)],
                                                       (n_b - 1) / n_b * np.sum(tj ** 2) * np.outer(a, a))
     res = wrap(phi - geom.exact_phase(ref_pos))
-    b, cov, keep_all, sxz, chi2dof = _fit_offsets(res, rho, R, geom, ok)
+    b, cov, keep_all, sxz, chi2dof = _fit_offsets(res, rho, R, geom, ok, frames)
     if gnss is None and np.all(np.isfinite(cov)):
         # the larger of the two, channel by channel (the jackknife holds the line's error)
         s = np.sqrt(np.maximum(np.diag(cov), np.diag(jack_cov)))
