@@ -57,6 +57,14 @@ def run(args) -> int:
     for i, n in enumerate(names):
         print(f"  {n:4s} phase {cal.phase_offset_rad[i]:+.4f} +- {cal.phase_offset_sigma_rad[i]:.4f} rad   "
               f"gain {cal.gain[i]:.4f} +- {cal.gain_sigma[i]:.4f}")
+    ps = cal.source.get("position_sigma_m")
+    if ps is not None:
+        print(f"  reference-position error found: {ps[0]:.2f} m lateral, {ps[1]:.2f} m vertical "
+              f"(chi2/dof {cal.source.get('fit_chi2_per_dof', float('nan')):.2f})")
+    oa = cal.source.get("offset_angle_sigma_deg")
+    if oa:
+        print(f"  angle uncertainty from the offsets near boresight: az {oa['azimuth']:.4f}, "
+              f"el {oa['elevation']:.4f} deg")
     if cal.zero_angle_deg:
         z, s = cal.zero_angle_deg, cal.zero_angle_sigma_deg
         print(f"  residual zero angle: az {z['azimuth']:+.3f} +- {s['azimuth']:.3f} deg, "

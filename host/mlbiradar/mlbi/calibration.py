@@ -6,18 +6,20 @@ of the phase plane off its ideal line.  They are estimated from a boresight flig
 paper's range test) where the direction of the target is known at each detection:
 
 * with the drone's GNSS log (columns of the truth CSV, radar frame): the exact spherical-
-  wave phase of the logged position is predicted for every detection and
-  beta_i = arg sum_d w_d exp(j (phi_i,d - psi_i,d)), SNR-weighted, two passes with 3.5 sigma
-  outlier rejection;
+  wave phase of the logged position is predicted for every detection and the offsets are
+  the GLS mean of the residuals (_fit_offsets: weights from the channel SNRs with the
+  shared reference, plus a position-error term per frame whose size is estimated from the
+  data, chi^2 outlier rejection);
 * without GNSS, the flight is assumed straight and parallel to boresight at an unknown
   lateral/vertical offset (x0, z0): u = x0/R, w = z0/R.  The offsets make the phases
   vary as 1/R, so (x0, z0) are found by maximising the phase coherence over a grid (then
-  refined), and beta_i follows as above.  As R -> infinity the direction is boresight:
+  refined), and the offsets follow as above.  As R -> infinity the direction is boresight:
   this is the *zero angle* -- a heading error of the line is absorbed into it.
 
-Gains: g_c^2 = sum(|y_c|^2 - noise) / sum(|y_ref|^2 - noise) over detections of SNR
->= GAIN_MIN_SNR_DB.  Uncertainties: the standard error of the kept residuals (phase) and
-of the per-detection log power ratios (gain).  After the fit the calibrated angles are
+Gains (first: they set the weights): g_c^2 = sum(|y_c|^2 - noise) / sum(|y_ref|^2 - noise)
+over detections of SNR >= GAIN_MIN_SNR_DB.  Uncertainties: the GLS covariance of the
+offsets (Birge-scaled when the scatter exceeds the model; the jackknife without GNSS) and
+the standard error of the per-detection log power ratios (gain).  After the fit the calibrated angles are
 compared with the reference directions: their mean is the residual zero-angle offset,
 their spread per range bin the paper's "sigma_theta dispersion over the distance".
 
