@@ -72,10 +72,11 @@ def acceleration_cost(uw2, s2_2, uw1, s2_1, uw0, s2_0, dt1, dt0, range_m) -> np.
     g = dt0 / dt1
     px = uw1[None, :, 0] + g * (uw1[None, :, 0] - uw2[:, None, 0])  # (K2, K1) prediction
     py = uw1[None, :, 1] + g * (uw1[None, :, 1] - uw2[:, None, 1])
-    dx = uw0[None, None, :, 0] - px[:, :, None]
-    dy = uw0[None, None, :, 1] - py[:, :, None]
-    d2 = dx * dx
-    d2 += dy * dy
+    d2 = np.subtract(uw0[None, None, :, 0], px[:, :, None])  # (K2, K1, K0), in place below
+    dy = np.subtract(uw0[None, None, :, 1], py[:, :, None])
+    np.multiply(d2, d2, out=d2)
+    np.multiply(dy, dy, out=dy)
+    d2 += dy
     acc = A_LAT_MAX_MPS2 * dt0 * (dt0 + dt1) / 2 / max(range_m, 1.0)
     var = s2_0 + (1 + g) ** 2 * s2_1 + g * g * s2_2 + acc * acc
     d2 /= 2 * var
