@@ -73,8 +73,9 @@ class LiveChain:
         self.detector = Detector(cfg, settings)
         self.ctx = Context(cfg=cfg, out_dir=self.out_dir, calibration=cal_path)
         self.ctx.detector = self.detector
-        # the angle stage loads (and checks against cfg) the calibration itself
-        self.angles = AngleStage(self.ctx)
+        # the angle stage loads (and checks against cfg) the calibration itself; live, its
+        # history is bounded (60 s of frames) so a long session does not grow without end
+        self.angles = AngleStage(self.ctx, history_frames="auto")
         self.angles.begin(self.ctx)
         self.tracker = Tracker(cfg, **dict(tracker_params or {}))
         self.mds = None
@@ -92,16 +93,13 @@ class LiveChain:
         self.cpu_s: Dict[str, List[float]] = {k: [] for k in PARTS}
 
     # ------------------------------------------------------------------------------------
-    def _calibration_path(self, calibration: Any) -> Optional[Path]:
+    def _calibration_path(self, calibration: Any) -> Any:
         if calibration is None:
             return None
         from .mlbi.calibration import Calibration
         if isinstance(calibration, Calibration):
-            # the angle stage takes a file (as the pipeline hands it one); write it where
-            # the chain's own files go, so the stage's loader validates it against cfg
-            path = self.out_dir / "calibration.json"
-            calibration.save(path)
-            return path
+            # the angle stage takes the object and checks it against cfg as it would a file
+            return calibration
         path = Path(calibration)
         if not path.exists():
             raise InputError(path, "calibration", "calibration file not found")
