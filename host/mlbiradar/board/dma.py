@@ -80,13 +80,16 @@ def rebuild_cube(power: np.ndarray, phases: np.ndarray, ref_phase: Optional[np.n
     the board's A53)."""
     from ..fabric import formats as F
     amp = np.sqrt(power * 2.0 ** F.POWER_SHIFT / n_channels)
-    ph = np.asarray(phases).astype(np.int64)
+    # as uint16 the words index the table directly and ref + difference wraps by itself
+    ph = np.ascontiguousarray(phases, dtype=np.int16).view(np.uint16)
+    idx = np.empty((ph.shape[0] + 1,) + ph.shape[1:], dtype=np.uint16)
     if ref_phase is not None:
-        ref = np.asarray(ref_phase).astype(np.int64)
-        idx = np.concatenate([ref[None], ph + ref[None]]) & 0xFFFF
+        idx[0] = np.ascontiguousarray(ref_phase, dtype=np.int16).view(np.uint16)
+        np.add(ph, idx[0][None], out=idx[1:])
     else:
-        idx = np.concatenate([np.zeros((1,) + ph.shape[1:], dtype=np.int64), ph]) & 0xFFFF
-    cube = _phasors()[idx]
+        idx[0] = 0
+        idx[1:] = ph
+    cube = _phasors().take(idx)
     cube *= amp[None]
     return cube
 
