@@ -21,6 +21,9 @@ def test_bench_quick_runs_and_writes(tmp_path, capsys):
     assert all(math.isfinite(v) and v >= 0 for v in wall.values())
     for n in ("64", "256"):
         assert wall[(n, "detect")] > 0 and wall[(n, "**total**")] > 0
+        # the board's path adds the DMA receive (parse + decode) to the same chain
+        assert wall[(n, "DMA receive (parse + decode)")] > 0
+    assert "| chirps | part (board path) |" in text
 
 
 def test_host_chain_flies_fresh_flights():

@@ -178,6 +178,48 @@ def host_chain(cfg: RadarConfig, products: Sequence[FrameProducts], repeats: int
     return out
 
 
+def board_chain(cfg: RadarConfig, products: Sequence[FrameProducts], repeats: int,
+                stages: Sequence[str]) -> Dict[str, Any]:
+    """The chain as the board runs it: the same frames as DMA product packets, received
+    (parse, CRC, decode: the cube rebuilt from power and phase words) and fed to the same
+    stages.  The packets carry no range-gate tap, so MdsStage recovers the slow time from
+    the cube, and the rebuilt cube has equal channel amplitudes (docs/board.md)."""
+    from .board.dma import decode_products, encode_packet
+    from .packets import parse_packet
+    bufs = [encode_packet(p) for p in products]
+    dec, board = [], []
+    for _ in range(max(repeats, 1)):
+        board = []
+        for buf in bufs:
+            t0, c0 = time.perf_counter(), time.process_time()
+            board.append(decode_products(parse_packet(buf), cfg))
+            dec.append((time.perf_counter() - t0, time.process_time() - c0))
+    h = host_chain(cfg, board, repeats, stages)
+    name = "DMA receive (parse + decode)"
+    w, c = statistics.median(x for x, _ in dec), statistics.median(y for _, y in dec)
+    out: Dict[str, Any] = {name: w}
+    out.update(h)
+    out["total"] = h["total"] + w
+    out["_cpu"] = dict({name: c}, **h["_cpu"])
+    out["_cpu"]["total"] = h["_cpu"]["total"] + c
+    return out
+
+
+def _chain_rows(chains: Dict[int, Dict[str, Any]]) -> List[str]:
+    lines = ["| chirps | part | wall time (ms) | CPU time (ms) | frame period (ms) | share of frame | "
+             "share of the 1/10 budget, wall / CPU |", "|---|---|---|---|---|---|---|"]
+    for n, h in chains.items():
+        fs = h["frame_s"]
+        for name, v in h.items():
+            if name == "frame_s" or name.startswith("_"):
+                continue
+            label = "**total**" if name == "total" else name.split(":")[-1]
+            c = h["_cpu"].get(name, float("nan"))
+            lines.append(f"| {n} | {label} | {v*1e3:.2f} | {c*1e3:.2f} | {fs*1e3:.1f} | {v/fs*100:.1f} % | "
+                         f"{v/(fs/10)*100:.0f} % / {c/(fs/10)*100:.0f} % |")
+    return lines
+
+
 def _owner_bench(module: str, quick: bool) -> Optional[List[Tuple[str, float, str]]]:
     """Rows (what, value, unit) from the owner's bench function, if the module has one:
     ``bench(quick=...)`` or, for the simulator, ``bench_simulator(cfg, frames)``."""
@@ -223,7 +265,7 @@ def run(quick: bool = False) -> Dict[str, Any]:
     rng = np.random.default_rng(1)
     load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     res: Dict[str, Any] = {"machine": machine(), "date": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-                           "host": {}, "fabric": {}, "stages": list(STAGES), "quick": quick}
+                           "host": {}, "board": {}, "fabric": {}, "stages": list(STAGES), "quick": quick}
     for n in (64, 256):
         cfg = RadarConfig(chirps_per_frame=n)
         fab = FabricModel(cfg)
@@ -242,6 +284,8 @@ def run(quick: bool = False) -> Dict[str, Any]:
         h = host_chain(cfg, prods, reps, STAGES)
         h["frame_s"] = cfg.frame_s
         res["host"][n] = h
+        res["board"][n] = board_chain(cfg, prods, reps, STAGES)
+        res["board"][n]["frame_s"] = cfg.frame_s
     # other work on the machine inflates every number: record the load it ran under
     res["load"] = (load0, os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan"))
     res["owners"] = [(what, mod, _owner_bench(mod, quick)) for what, mod in OWNER_BENCHES]
@@ -255,17 +299,11 @@ def table(res: Dict[str, Any]) -> str:
              "host-chain runs (a load above the core count means the numbers are inflated)", "",
              "### Host chain per frame (fabric products -> detections"
              + ("".join(f" -> {s.split(':')[-1]}" for s in res["stages"])) + "), five channels, median",
-             "", "| chirps | part | wall time (ms) | CPU time (ms) | frame period (ms) | share of frame | "
-             "share of the 1/10 budget, wall / CPU |", "|---|---|---|---|---|---|---|"]
-    for n, h in res["host"].items():
-        fs = h["frame_s"]
-        for name, v in h.items():
-            if name == "frame_s" or name.startswith("_"):
-                continue
-            label = "**total**" if name == "total" else name.split(":")[-1]
-            c = h["_cpu"].get(name, float("nan"))
-            lines.append(f"| {n} | {label} | {v*1e3:.2f} | {c*1e3:.2f} | {fs*1e3:.1f} | {v/fs*100:.1f} % | "
-                         f"{v/(fs/10)*100:.0f} % / {c/(fs/10)*100:.0f} % |")
+             ""] + _chain_rows(res["host"])
+    if res.get("board"):
+        lines += ["", "### The same chain on the board's path (`board_chain`): DMA product packets -> receive "
+                  "-> the same stages; no range-gate tap, so MdsStage recovers the slow time from the cube", ""]
+        lines += [r.replace("| chirps | part |", "| chirps | part (board path) |") for r in _chain_rows(res["board"])]
     flights = [f"{n} chirps: {h['_flights']} flights of {h['_frames']} frames, at most "
                f"{h['_online_tracks']} confirmed online tracks" for n, h in res["host"].items() if "_flights" in h]
     if flights:
