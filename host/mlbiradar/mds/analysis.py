@@ -20,6 +20,8 @@ class TrackMds:
     confidence: float
     posteriors: Dict[str, float]
     n_frames: int
+    #: which rule decided the class (classify.decide_why)
+    reason: str = "model"
 
     def summary(self) -> dict:
         m = self.map
@@ -38,6 +40,7 @@ class TrackMds:
             "n_rotors": self.herm.n_rotors,
             "features": self.features,
             "class": self.cls, "class_confidence": self.confidence, "posteriors": self.posteriors,
+            "class_reason": self.reason,
         }
 
 
@@ -80,6 +83,6 @@ def analyze(cfg: RadarConfig, records: Sequence[Record], rows: Sequence[Mapping[
         f.update(speed_mps=float(np.median(sp)), hover_frac=float(np.mean(sp < 1.0)),
                  speed_std_mps=float(np.std(sp)), vz_std_mps=0.0)
     model = model or classify.load()
-    cls, conf, post = classify.decide(model, f, len(records))
+    cls, conf, post, why = classify.decide_why(model, f, len(records))
     return TrackMds(map=m, herm=h, features=f, cls=cls, confidence=conf, posteriors=post,
-                    n_frames=len(records))
+                    n_frames=len(records), reason=why)

@@ -4,10 +4,26 @@ their pairwise products (a quadratic decision surface).
 Small enough for the board's ARM cores (12 features -> 90 terms -> 3 classes: a 90 x 3
 weight matrix, NumPy only); its parameters
 live in ``mds/model.json`` beside this file, written by ``python -m mlbiradar.mds.train``.
-A track is ``unknown`` when the classifier is not confident (max posterior below
-:data:`MIN_CONFIDENCE`) or when its evidence is too thin (fewer than :data:`MIN_FRAMES`
-frames, or a body SNR below :data:`MIN_BODY_SNR_DB`); ``class_confidence`` is then the
-posterior of the best class all the same.
+
+A quadratic logistic model extrapolates to a posterior near 1 far from its training data,
+so its answer is trusted only where it was trained and where the physics backs it
+(:func:`decide_why`, docs/mds.md section 4):
+
+* ``unknown`` when the classifier is not confident (max posterior below
+  :data:`MIN_CONFIDENCE`) or the evidence is too thin (fewer than :data:`MIN_FRAMES`
+  frames, or a body SNR below :data:`MIN_BODY_SNR_DB`);
+* ``unknown``, with the confidence capped at :data:`OOD_CONFIDENCE_CAP`, when a feature
+  lies outside the range the predicted class covered in training (per class, the
+  :data:`OOD_QUANTILES` of the training features widened by :data:`OOD_MARGIN` of the
+  feature's training std; ``meta.x_lo`` / ``meta.x_hi`` of the model file);
+* ``bird`` needs positive evidence of a flapping target (:func:`bird_evidence`): wing
+  sidebands near the body, or a body echo that fluctuates frame to frame while the track
+  would have shown a drone's rotor plateau and shows none; a steady rotor-free reflector
+  is ``unknown``;
+* ``clutter`` needs evidence of absence (:data:`CLUTTER_EVIDENCE_Z`);
+* a detected HERM comb decides ``drone`` whatever the model says.
+
+``class_confidence`` of an ``unknown`` is the (capped) posterior of the best class.
 """
 from __future__ import annotations
 
@@ -34,6 +50,28 @@ MIN_BODY_SNR_DB = 8.0
 CLUTTER_PLATEAU_DB = -15.0
 CLUTTER_EVIDENCE_Z = 5.0
 N_CHANNELS = 5
+#: out-of-distribution guard: a feature outside [lo - m, hi + m] of the predicted class's
+#: training features (lo, hi: these quantiles; m: OOD_MARGIN x the feature's training std
+#: over all classes) makes the posterior meaningless: the class is "unknown" and the
+#: confidence is capped (below MIN_CONFIDENCE)
+OOD_QUANTILES = (0.005, 0.995)
+OOD_MARGIN = 0.5
+OOD_CONFIDENCE_CAP = 0.5
+#: "bird" needs positive evidence of a flapping target (bird_evidence), either
+#: wing sidebands: near-body excess at z >= BIRD_NEAR_Z, between BIRD_NEAR_MIN_REL_DB (above
+#: the leakage of a bright point target's Hann-windowed peak, about -28 dB measured on
+#: the foreign point target) and BIRD_NEAR_MAX_REL_DB, and above the far (band-wide) excess,
+BIRD_NEAR_Z = 5.0
+BIRD_NEAR_MIN_REL_DB = -25.0
+BIRD_NEAR_MAX_REL_DB = 0.0
+#: or a fluctuating echo (the wing-beat modulation of the body echo, which gapped frames
+#: sample without resolving its rate): frame-to-frame std of the body peak >=
+#: BIRD_FLUCT_DB over at least BIRD_FLUCT_FRAMES frames (a steady reflector: 0.4 dB at
+#: 31 dB SNR; the simulator's birds: 2.2-4.5 dB) with no band-wide excess (far_z below
+#: CLUTTER_EVIDENCE_Z).  Evidence that rotors would have shown is not required: 12 frames
+#: of 256 chirps rarely give it (docs/mds.md), and the model's posterior carries it.
+BIRD_FLUCT_DB = 1.5
+BIRD_FLUCT_FRAMES = 4
 
 
 @dataclass
@@ -52,6 +90,26 @@ class Model:
         s -= s.max(axis=1, keepdims=True)
         e = np.exp(s)
         return e / e.sum(axis=1, keepdims=True)
+
+    def out_of_range(self, x: np.ndarray, cls: str) -> Tuple[str, ...]:
+        """Features of the raw vector x outside what class cls covered in training."""
+        lo = self.meta.get("x_lo", {}).get(cls)
+        hi = self.meta.get("x_hi", {}).get(cls)
+        if lo is None or hi is None:
+            return ()
+        m = OOD_MARGIN * np.asarray(self.meta["x_scale"], float)
+        x = np.asarray(x, float).ravel()
+        bad = (x < np.asarray(lo) - m) | (x > np.asarray(hi) + m)
+        f = list(self.features)
+        i = f.index("body_snr_db")
+        # more SNR than in training only makes the evidence stronger (low SNR is
+        # MIN_BODY_SNR_DB's business)
+        bad[i] = x[i] < lo[i] - m[i]
+        # the near excess's frame-to-frame variation is noise over noise when there is no
+        # sure near excess: its value then means nothing, in or out of range
+        if x[f.index("near_z")] < BIRD_NEAR_Z:
+            bad[f.index("near_cv")] = False
+        return tuple(n for n, b in zip(f, bad) if b)
 
     def to_json(self) -> dict:
         return {"classes": list(self.classes), "features": list(self.features),
@@ -89,6 +147,11 @@ def load(path: Optional[Path] = None) -> Model:
     for key in ("x_mean", "x_scale"):
         if len(d.get("meta", {}).get(key, [])) != nf:
             raise InputError(path, f"meta.{key}", f"must hold {nf} numbers")
+    for key in ("x_lo", "x_hi"):
+        v = d.get("meta", {}).get(key)
+        if not isinstance(v, dict) or set(v) != set(d["classes"]) or any(len(a) != nf for a in v.values()):
+            raise InputError(path, f"meta.{key}", f"must map each class of {d['classes']} to {nf} numbers "
+                             "(training ranges: python -m mlbiradar.mds.train --ranges-only)")
     return Model(tuple(d["classes"]), tuple(d["features"]), np.asarray(d["mean"], float),
                  np.asarray(d["scale"], float), W, np.asarray(d["b"], float), d.get("meta", {}))
 
@@ -122,8 +185,23 @@ def fit(X: np.ndarray, y: np.ndarray, classes: Sequence[str] = CLASSES, l2: floa
         G = (P - Y) * ws[:, None] / n
         W -= lr * (Z.T @ G + l2 * W)
         b -= lr * G.sum(axis=0)
-    meta = dict(meta or {}, x_mean=x_mean.tolist(), x_scale=x_scale.tolist())
+    meta = dict(meta or {}, x_mean=x_mean.tolist(), x_scale=x_scale.tolist(),
+                **training_ranges(X, y, classes))
     return Model(tuple(classes), FEATURES, mean, scale, W, b, meta)
+
+
+def training_ranges(X: np.ndarray, y: np.ndarray, classes: Sequence[str] = CLASSES) -> dict:
+    """Per class, the OOD_QUANTILES of each training feature (model meta x_lo, x_hi)."""
+    X = np.asarray(X, float)
+    y = np.asarray(y)
+    lo, hi = {}, {}
+    for i, c in enumerate(classes):
+        Xi = X[y == i]
+        if len(Xi) == 0:
+            raise ValueError(f"no training tracks of class {c}")
+        lo[c] = np.quantile(Xi, OOD_QUANTILES[0], axis=0).tolist()
+        hi[c] = np.quantile(Xi, OOD_QUANTILES[1], axis=0).tolist()
+    return {"x_lo": lo, "x_hi": hi, "ood_quantiles": list(OOD_QUANTILES)}
 
 
 def plateau_detectability_z(feats: Mapping[str, float], n_frames: int) -> float:
@@ -141,20 +219,53 @@ def plateau_detectability_z(feats: Mapping[str, float], n_frames: int) -> float:
 HERM_DRONE_CONFIDENCE = 0.98
 
 
-def decide(model: Model, feats: Mapping[str, float], n_frames: int) -> Tuple[str, float, Dict[str, float]]:
-    """(class, confidence, posteriors) of one track.  A static target without visible
-    micro-Doppler is "clutter" only when its SNR and length would have shown a drone's
-    rotor plateau; otherwise it is "unknown" (a hovering drone too far to show its rotors
-    looks exactly like a fixed reflector)."""
-    p = model.proba(vector(feats))[0]
+def bird_evidence(feats: Mapping[str, float], n_frames: int) -> str:
+    """Why this track may be a bird ("wings", "fluctuation") or "" (no evidence).
+
+    wings: a near-body excess that is sure (z), above a point target's window leakage,
+    below the body and stronger than the band-wide far excess (rotor flashes, clutter in
+    the gate, interference).  fluctuation: the body echo changes from frame to frame as a
+    wing beat makes it, with no band-wide excess.  A steady rotor-free reflector has
+    neither."""
+    near = feats["near_rel_db"]
+    if (feats["near_z"] >= BIRD_NEAR_Z and BIRD_NEAR_MIN_REL_DB <= near <= BIRD_NEAR_MAX_REL_DB
+            and near > feats["far_rel_db"]):
+        return "wings"
+    fluct = feats.get("body_fluct_db")
+    if (fluct is not None and fluct >= BIRD_FLUCT_DB and n_frames >= BIRD_FLUCT_FRAMES
+            and feats["far_z"] < CLUTTER_EVIDENCE_Z):
+        return "fluctuation"
+    return ""
+
+
+def decide_why(model: Model, feats: Mapping[str, float], n_frames: int
+               ) -> Tuple[str, float, Dict[str, float], str]:
+    """(class, confidence, posteriors, reason) of one track; reason says which rule
+    decided (``model``, ``model+wings``, ``model+fluctuation``, ``herm``,
+    ``low_confidence``, ``thin_evidence``, ``out_of_range:<features>``,
+    ``no_bird_evidence``, ``no_clutter_evidence``).  Without ``body_fluct_db`` in feats
+    (older feature sets) only the wing test can support "bird"."""
+    x = vector(feats)
+    p = model.proba(x)[0]
     post = {c: float(v) for c, v in zip(model.classes, p)}
     j = int(np.argmax(p))
     conf = float(p[j])
     cls = model.classes[j]
-    if conf < MIN_CONFIDENCE or n_frames < MIN_FRAMES or feats["body_snr_db"] < MIN_BODY_SNR_DB:
-        cls = UNKNOWN
+    why = "model"
+    ood = model.out_of_range(x, cls)
+    if ood:
+        # far from the predicted class's training data the posterior says nothing
+        cls, why = UNKNOWN, "out_of_range:" + ",".join(ood)
+        conf = min(conf, OOD_CONFIDENCE_CAP)
+    elif n_frames < MIN_FRAMES or feats["body_snr_db"] < MIN_BODY_SNR_DB:
+        cls, why = UNKNOWN, "thin_evidence"
+    elif conf < MIN_CONFIDENCE:
+        cls, why = UNKNOWN, "low_confidence"
+    elif cls == "bird":
+        ev = bird_evidence(feats, n_frames)
+        cls, why = ("bird", "model+" + ev) if ev else (UNKNOWN, "no_bird_evidence")
     elif cls == "clutter" and plateau_detectability_z(feats, n_frames) < CLUTTER_EVIDENCE_Z:
-        cls = UNKNOWN
+        cls, why = UNKNOWN, "no_clutter_evidence"
     found = feats.get("herm_found")
     found = feats["herm_z"] >= detect_threshold(n_frames) if found is None else bool(found)
     if found and n_frames >= MIN_FRAMES and feats["body_snr_db"] >= MIN_BODY_SNR_DB:
@@ -162,6 +273,14 @@ def decide(model: Model, feats: Mapping[str, float], n_frames: int) -> Tuple[str
         # tracks without rotors, docs/mds.md): it decides "drone" whatever the model says
         # (the model, fitted on the part's generator, can put a far hovering drone with a
         # weak comb nearer to clutter)
-        cls = "drone"
+        cls, why = "drone", "herm"
         conf = max(post.get("drone", 0.0), HERM_DRONE_CONFIDENCE)
-    return cls, conf, post
+    return cls, conf, post, why
+
+
+def decide(model: Model, feats: Mapping[str, float], n_frames: int) -> Tuple[str, float, Dict[str, float]]:
+    """(class, confidence, posteriors) of one track (:func:`decide_why` without the
+    reason).  A static target without visible micro-Doppler is "clutter" only when its SNR
+    and length would have shown a drone's rotor plateau; otherwise it is "unknown" (a
+    hovering drone too far to show its rotors looks exactly like a fixed reflector)."""
+    return decide_why(model, feats, n_frames)[:3]

@@ -11,6 +11,9 @@ feature            meaning
 herm_z             HERM statistic of herm.estimate (track-integrated comb + flash statistics), clipped
 herm_found         (not a model input) the estimator's HERM decision, used by classify.decide
 body_snr_db        median body peak over noise (dB)
+body_fluct_db      (not a model input) standard deviation of the per-frame body peak (dB):
+                   a steady point reflector barely changes, a bird's echo changes with its
+                   wing beat (posture, RCS); used by classify.decide's bird rule
 near_rel_db        excess power within 0.6..5 m/s of the body / body peak (dB): wings, limbs
 far_rel_db         excess power beyond 5 m/s of the body / body peak (dB): the aliased HERM
                    plateau of rotors (their flashes fill the whole Doppler band)
@@ -81,6 +84,8 @@ def mds_features(m: MdsMap, h: Optional[HermResult]) -> Dict[str, float]:
         # statistic): not a model input, used by classify.decide
         "herm_found": float(bool(h is not None and h.found)),
         "body_snr_db": float(np.median(m.body_snr_db)),
+        # not a model input: the echo's fluctuation (classify.bird_evidence)
+        "body_fluct_db": float(np.std(m.body_snr_db)) if f_ >= 3 else 0.0,
         "near_rel_db": _rel_db(near_tot, float(np.sum(body))),
         "far_rel_db": _rel_db(float(np.sum(far_f)), float(np.sum(body))),
         "near_z": _z(near_tot, int(near.sum())),

@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
+from pathlib import Path
 from typing import List, Tuple
 
 import numpy as np
@@ -30,9 +32,14 @@ class _AcceptAll:
     """A stand-in model so analyze() can compute features before a model exists."""
 
     classes = classify.CLASSES
+    features = classify.FEATURES
+    meta: dict = {}
 
     def proba(self, X):
         return np.full((1, len(self.classes)), 1.0 / len(self.classes))
+
+    def out_of_range(self, x, cls):
+        return ()
 
 
 def random_track(rng: np.random.Generator, cls: str, chirps: int, base: RadarConfig = None,
@@ -91,9 +98,22 @@ def main(argv=None) -> int:
     ap.add_argument("--eval-n", type=int, default=100, help="held-out tracks per class and chirp count")
     ap.add_argument("--eval-seed", type=int, default=900000, help="first held-out seed")
     ap.add_argument("--out", default=str(classify.MODEL_PATH))
+    ap.add_argument("--ranges-only", action="store_true",
+                    help="keep the weights of --out; recompute the training set's features and "
+                         "store only their per-class ranges (the out-of-distribution guard)")
     a = ap.parse_args(argv)
     t0 = time.time()
     X, y, _ = dataset(a.n, a.seed)
+    if a.ranges_only:
+        d = json.loads(Path(a.out).read_text())
+        d.setdefault("meta", {}).update(classify.training_ranges(X, y))
+        d["meta"]["ranges_from"] = {"train_seeds": [a.seed, a.seed + len(y) - 1], "n_per_class_chirps": a.n,
+                                    "dataset_seconds": round(time.time() - t0, 1)}
+        tmp = Path(a.out).with_name(Path(a.out).name + ".tmp")
+        tmp.write_text(json.dumps(d, indent=1))
+        os.replace(tmp, a.out)
+        print(f"training ranges of {len(y)} synthetic tracks written to {a.out}")
+        return 0
     t1 = time.time()
     model = classify.fit(X, y, meta={})
     Xe, ye, nfe = dataset(a.eval_n, a.eval_seed)
