@@ -23,7 +23,9 @@ so its answer is trusted only where it was trained and where the physics backs i
 * ``clutter`` needs evidence of absence (:data:`CLUTTER_EVIDENCE_Z`);
 * a detected HERM comb decides ``drone`` whatever the model says.
 
-``class_confidence`` of an ``unknown`` is the (capped) posterior of the best class.
+``class_confidence`` of an ``unknown`` is the posterior of the best class, capped at
+:data:`OOD_CONFIDENCE_CAP` when the model's answer was overruled (out of range, no bird
+evidence).
 """
 from __future__ import annotations
 
@@ -264,6 +266,9 @@ def decide_why(model: Model, feats: Mapping[str, float], n_frames: int
     elif cls == "bird":
         ev = bird_evidence(feats, n_frames)
         cls, why = ("bird", "model+" + ev) if ev else (UNKNOWN, "no_bird_evidence")
+        if not ev:
+            # the posterior is not believed: do not report it as a confidence near 1
+            conf = min(conf, OOD_CONFIDENCE_CAP)
     elif cls == "clutter" and plateau_detectability_z(feats, n_frames) < CLUTTER_EVIDENCE_Z:
         cls, why = UNKNOWN, "no_clutter_evidence"
     found = feats.get("herm_found")
