@@ -58,13 +58,29 @@ def _steady_point_target(cfg, rng, n_frames, frame_dt_s, snr_db, speed_mps=7.0):
 
 @pytest.mark.parametrize("snr_db,frame_dt", [(31.0, 0.24), (31.0, 2.5), (14.0, 2.5)])
 def test_steady_point_target_is_not_a_bird(model, snr_db, frame_dt):
-    """Gapped frames of a bare moving reflector: no wings, no fluctuation -> not bird."""
+    """Gapped frames of a bare moving reflector: no wings, no fluctuation -> unknown."""
     cfg = RadarConfig(chirps_per_frame=64)
     seg = _steady_point_target(cfg, np.random.default_rng(4242), 14, frame_dt, snr_db)
     res = analyze(cfg, seg.records, seg.rows, model=model)
     assert res.features["body_fluct_db"] < classify.BIRD_FLUCT_DB
     assert res.cls == "unknown", (res.cls, res.reason, res.posteriors)
     assert res.confidence <= classify.OOD_CONFIDENCE_CAP
+
+
+def test_steady_point_targets_never_birds(model):
+    """A sweep of steady rotor-free targets (8-35 dB, 2-18 m/s, back-to-back or gapped
+    frames, 64 and 256 chirps): never `bird`, and `drone` only rarely (a spurious far
+    excess; docs/mds.md: 5 of 160)."""
+    out = []
+    for n, nf in ((64, 14), (256, 8)):
+        cfg = RadarConfig(chirps_per_frame=n)
+        for s in range(12):
+            rng = np.random.default_rng(9000 + s)
+            snr, sp, dt = float(rng.uniform(8, 35)), float(rng.uniform(2, 18)), float(rng.choice([0.0, 1.0, 2.5]))
+            seg = _steady_point_target(cfg, rng, nf, dt, snr, speed_mps=sp)
+            out.append(analyze(cfg, seg.records, seg.rows, model=model).cls)
+    assert "bird" not in out
+    assert out.count("drone") <= 2
 
 
 def test_flapping_bird_keeps_its_evidence(model):
@@ -82,16 +98,19 @@ def test_flapping_bird_keeps_its_evidence(model):
 
 
 def test_bird_evidence_rules():
-    base = dict(near_z=10.0, near_rel_db=-18.0, far_rel_db=-40.0, far_z=0.0, body_fluct_db=0.3)
+    base = dict(near_z=20.0, near_rel_db=-18.0, far_rel_db=-40.0, far_z=0.0, body_fluct_db=0.3,
+                body_snr_db=25.0)
     assert classify.bird_evidence(base, 12) == "wings"
     # a bright point target's window leakage is not a wing
     assert classify.bird_evidence(dict(base, near_rel_db=-28.0), 12) == ""
     # excess above the body, or weaker than the band-wide excess: not wings
     assert classify.bird_evidence(dict(base, near_rel_db=5.0), 12) == ""
     assert classify.bird_evidence(dict(base, far_rel_db=-10.0), 12) == ""
-    weak = dict(base, near_z=1.0)
+    weak = dict(base, near_z=10.0)  # steady point targets reach 11.9
     assert classify.bird_evidence(weak, 12) == ""
     assert classify.bird_evidence(dict(weak, body_fluct_db=3.0), 12) == "fluctuation"
+    # at low SNR noise alone makes a steady echo vary: the threshold grows with it
+    assert classify.bird_evidence(dict(weak, body_fluct_db=2.0, body_snr_db=8.0), 12) == ""
     assert classify.bird_evidence(dict(weak, body_fluct_db=3.0), 3) == ""  # too few frames
     assert classify.bird_evidence(dict(weak, body_fluct_db=3.0, far_z=20.0), 12) == ""
 

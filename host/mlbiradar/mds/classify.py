@@ -20,6 +20,8 @@ so its answer is trusted only where it was trained and where the physics backs i
   sidebands near the body, or a body echo that fluctuates frame to frame while the track
   would have shown a drone's rotor plateau and shows none; a steady rotor-free reflector
   is ``unknown``;
+* ``drone`` from the model (no HERM comb) needs a rotor plateau: far excess at
+  z >= :data:`CLUTTER_EVIDENCE_Z`;
 * ``clutter`` needs evidence of absence (:data:`CLUTTER_EVIDENCE_Z`);
 * a detected HERM comb decides ``drone`` whatever the model says.
 
@@ -60,18 +62,22 @@ OOD_QUANTILES = (0.005, 0.995)
 OOD_MARGIN = 0.5
 OOD_CONFIDENCE_CAP = 0.5
 #: "bird" needs positive evidence of a flapping target (bird_evidence), either
-#: wing sidebands: near-body excess at z >= BIRD_NEAR_Z, between BIRD_NEAR_MIN_REL_DB (above
-#: the leakage of a bright point target's Hann-windowed peak, about -28 dB measured on
-#: the foreign point target) and BIRD_NEAR_MAX_REL_DB, and above the far (band-wide) excess,
-BIRD_NEAR_Z = 5.0
+#: wing sidebands: near-body excess at near_z >= BIRD_NEAR_Z (near_z is not a calibrated
+#: z: on 160 steady rotor-free point targets, 12-35 dB, 8-32 frames, it reached 11.9),
+#: between BIRD_NEAR_MIN_REL_DB (above the leakage of a bright point target's
+#: Hann-windowed peak, -28 dB on the foreign point target) and BIRD_NEAR_MAX_REL_DB, and
+#: above the far (band-wide) excess,
+BIRD_NEAR_Z = 15.0
 BIRD_NEAR_MIN_REL_DB = -25.0
 BIRD_NEAR_MAX_REL_DB = 0.0
 #: or a fluctuating echo (the wing-beat modulation of the body echo, which gapped frames
 #: sample without resolving its rate): frame-to-frame std of the body peak >=
-#: BIRD_FLUCT_DB over at least BIRD_FLUCT_FRAMES frames (a steady reflector: 0.4 dB at
-#: 31 dB SNR; the simulator's birds: 2.2-4.5 dB) with no band-wide excess (far_z below
-#: CLUTTER_EVIDENCE_Z).  Evidence that rotors would have shown is not required: 12 frames
-#: of 256 chirps rarely give it (docs/mds.md), and the model's posterior carries it.
+#: BIRD_FLUCT_DB + the std noise alone gives (fluct_noise_db) over at least
+#: BIRD_FLUCT_FRAMES frames, with no band-wide excess (far_z below CLUTTER_EVIDENCE_Z).
+#: Steady point targets: 0.13-1.44 dB (12-35 dB SNR; 0.42 dB on the foreign capture);
+#: the simulator's birds: 2.2-4.5 dB.  Evidence that rotors would have shown is not
+#: required: 12 frames of 256 chirps rarely give it (docs/mds.md), and the model's
+#: posterior carries it.
 BIRD_FLUCT_DB = 1.5
 BIRD_FLUCT_FRAMES = 4
 
@@ -221,6 +227,12 @@ def plateau_detectability_z(feats: Mapping[str, float], n_frames: int) -> float:
 HERM_DRONE_CONFIDENCE = 0.98
 
 
+def fluct_noise_db(body_snr_db: float) -> float:
+    """Frame-to-frame std (dB) of a steady body peak from noise alone: ~4.34 sqrt(2 / (5 SNR))
+    for the five channels' non-coherent sum."""
+    return float(10 / np.log(10) * np.sqrt(2.0 / (N_CHANNELS * 10 ** (body_snr_db / 10))))
+
+
 def bird_evidence(feats: Mapping[str, float], n_frames: int) -> str:
     """Why this track may be a bird ("wings", "fluctuation") or "" (no evidence).
 
@@ -234,7 +246,8 @@ def bird_evidence(feats: Mapping[str, float], n_frames: int) -> str:
             and near > feats["far_rel_db"]):
         return "wings"
     fluct = feats.get("body_fluct_db")
-    if (fluct is not None and fluct >= BIRD_FLUCT_DB and n_frames >= BIRD_FLUCT_FRAMES
+    if (fluct is not None and n_frames >= BIRD_FLUCT_FRAMES
+            and fluct >= BIRD_FLUCT_DB + fluct_noise_db(feats["body_snr_db"])
             and feats["far_z"] < CLUTTER_EVIDENCE_Z):
         return "fluctuation"
     return ""
@@ -245,7 +258,7 @@ def decide_why(model: Model, feats: Mapping[str, float], n_frames: int
     """(class, confidence, posteriors, reason) of one track; reason says which rule
     decided (``model``, ``model+wings``, ``model+fluctuation``, ``herm``,
     ``low_confidence``, ``thin_evidence``, ``out_of_range:<features>``,
-    ``no_bird_evidence``, ``no_clutter_evidence``).  Without ``body_fluct_db`` in feats
+    ``no_bird_evidence``, ``no_rotor_evidence``, ``no_clutter_evidence``).  Without ``body_fluct_db`` in feats
     (older feature sets) only the wing test can support "bird"."""
     x = vector(feats)
     p = model.proba(x)[0]
@@ -269,6 +282,11 @@ def decide_why(model: Model, feats: Mapping[str, float], n_frames: int
         if not ev:
             # the posterior is not believed: do not report it as a confidence near 1
             conf = min(conf, OOD_CONFIDENCE_CAP)
+    elif cls == "drone" and feats["far_z"] < CLUTTER_EVIDENCE_Z:
+        # no HERM comb (that case is below) and no rotor plateau either: nothing but the
+        # model's extrapolation says "drone" (steady point targets got it)
+        cls, why = UNKNOWN, "no_rotor_evidence"
+        conf = min(conf, OOD_CONFIDENCE_CAP)
     elif cls == "clutter" and plateau_detectability_z(feats, n_frames) < CLUTTER_EVIDENCE_Z:
         cls, why = UNKNOWN, "no_clutter_evidence"
     found = feats.get("herm_found")
