@@ -224,7 +224,8 @@ def evaluate(n_per_class: int, seed0: int, chirps=(64, 256), min_snr_db: float =
                     rotor_err.append(res.herm.rotor_rate_hz / float(np.mean(info["rotor_rates_hz"])) - 1)
                 items.append({"kind": kind, "chirps": n, "range_m": round(r, 1), "seed": seed,
                               "snr_db": round(snr, 1), "class": res.cls,
-                              "confidence": round(res.confidence, 3), "herm_found": res.herm.found,
+                              "confidence": round(res.confidence, 3), "reason": res.reason,
+                              "herm_found": res.herm.found,
                               "rotor_rate_hz": res.herm.rotor_rate_hz,
                               "true_rotor_hz": float(np.mean(info["rotor_rates_hz"])) if info["rotor_rates_hz"] else None})
                 done += 1
