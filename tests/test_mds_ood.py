@@ -48,11 +48,22 @@ def test_herm_detection_still_decides_drone_out_of_range(model):
     assert (cls, why) == ("drone", "herm") and conf >= classify.HERM_DRONE_CONFIDENCE
 
 
-def _steady_point_target(cfg, rng, n_frames, frame_dt_s, snr_db, speed_mps=7.0):
-    """A rotor-free, wing-free point reflector of constant RCS (no Swerling fluctuation)."""
+def _steady_point_target(cfg, rng, n_frames, frame_dt_s, snr_db, speed_mps=7.0, radial=False,
+                         range_m=540.0):
+    """A rotor-free, wing-free point reflector of constant RCS (no Swerling fluctuation).
+    radial: flying straight at the radar, its echo growing as 1/R^2 (snr_db at range_m)."""
     tt = synth._frame_times(cfg, n_frames, frame_dt_s, 0.0)
-    pos, vel = synth._trajectory(rng, "drone", tt, 540.0, speed_mps, 6.0)
-    sig = np.exp(1j * 4 * np.pi * np.linalg.norm(pos, axis=-1) / cfg.wavelength_m)
+    if radial:
+        u = np.array([0.2, 0.97, 0.1]) / np.linalg.norm([0.2, 0.97, 0.1])
+        t = tt - tt[0, 0]
+        pos = (range_m - speed_mps * t)[..., None] * u
+        vel = np.broadcast_to(-speed_mps * u, pos.shape)
+    else:
+        pos, vel = synth._trajectory(rng, "drone", tt, range_m, speed_mps, 6.0)
+    r = np.linalg.norm(pos, axis=-1)
+    sig = np.exp(1j * 4 * np.pi * r / cfg.wavelength_m)
+    if radial:
+        sig = sig * (range_m / r) ** 2
     return synth._assemble(cfg, rng, sig, tt, pos, vel, 5, snr_db, np.ones((n_frames, 1)), "drone", {})
 
 
@@ -65,6 +76,21 @@ def test_steady_point_target_is_not_a_bird(model, snr_db, frame_dt):
     assert res.features["body_fluct_db"] < classify.BIRD_FLUCT_DB
     assert res.cls == "unknown", (res.cls, res.reason, res.posteriors)
     assert res.confidence <= classify.OOD_CONFIDENCE_CAP
+
+
+def test_approaching_steady_target_trend_is_no_fluctuation(model):
+    """A steady reflector closing from 750 m at 14 m/s, frames 2.5 s apart (the demo's
+    range_test leg): its echo grows by 40 log10 R (7 dB over the track), a trend, not a
+    wing beat."""
+    cfg = RadarConfig(chirps_per_frame=64)
+    seg = _steady_point_target(cfg, np.random.default_rng(77), 12, 2.5, 20.0, speed_mps=14.0,
+                               radial=True, range_m=750.0)
+    res = analyze(cfg, seg.records, seg.rows, model=model)
+    b = res.map.body_snr_db
+    assert b[-1] - b[0] > 4.0  # the trend is there
+    assert np.std(b) > classify.BIRD_FLUCT_DB  # a plain std would call it fluctuation
+    assert res.features["body_fluct_db"] < classify.BIRD_FLUCT_DB
+    assert res.cls != "bird", (res.cls, res.reason)
 
 
 def test_steady_point_targets_never_birds(model):

@@ -11,9 +11,10 @@ feature            meaning
 herm_z             HERM statistic of herm.estimate (track-integrated comb + flash statistics), clipped
 herm_found         (not a model input) the estimator's HERM decision, used by classify.decide
 body_snr_db        median body peak over noise (dB)
-body_fluct_db      (not a model input) standard deviation of the per-frame body peak (dB):
-                   a steady point reflector barely changes, a bird's echo changes with its
-                   wing beat (posture, RCS); used by classify.decide's bird rule
+body_fluct_db      (not a model input) standard deviation of the per-frame body peak (dB)
+                   around a straight line in time: a steady point reflector barely changes,
+                   a bird's echo changes with its wing beat (posture, RCS); used by
+                   classify.decide's bird rule
 near_rel_db        excess power within 0.6..5 m/s of the body / body peak (dB): wings, limbs
 far_rel_db         excess power beyond 5 m/s of the body / body peak (dB): the aliased HERM
                    plateau of rotors (their flashes fill the whole Doppler band)
@@ -56,6 +57,21 @@ def _rel_db(x: float, ref: float) -> float:
     return float(max(10 * np.log10(max(x, 1e-12) / max(ref, 1e-12)), REL_FLOOR_DB))
 
 
+def body_fluct_db(t_s: Sequence[float], body_snr_db: Sequence[float]) -> float:
+    """Frame-to-frame fluctuation of the body peak (dB): the std of its residual from a
+    straight line in time (a range or aspect trend over the track is not a fluctuation:
+    an approaching steady reflector gains 40 log10 R dB), with the two fitted parameters'
+    degrees of freedom given back; 0 with fewer than 4 frames."""
+    y = np.asarray(body_snr_db, float)
+    if len(y) < 4:
+        return 0.0
+    t = np.asarray(t_s, float)
+    t = t - t.mean()
+    A = np.stack([np.ones_like(t), t], axis=1)
+    r = y - A @ np.linalg.lstsq(A, y, rcond=None)[0]
+    return float(np.sqrt(np.sum(r ** 2) / (len(y) - 2)))
+
+
 def mds_features(m: MdsMap, h: Optional[HermResult]) -> Dict[str, float]:
     f_, nb = m.power.shape
     dvb = m.speed_mps[1] - m.speed_mps[0]
@@ -85,7 +101,7 @@ def mds_features(m: MdsMap, h: Optional[HermResult]) -> Dict[str, float]:
         "herm_found": float(bool(h is not None and h.found)),
         "body_snr_db": float(np.median(m.body_snr_db)),
         # not a model input: the echo's fluctuation (classify.bird_evidence)
-        "body_fluct_db": float(np.std(m.body_snr_db)) if f_ >= 3 else 0.0,
+        "body_fluct_db": body_fluct_db(m.t_s, m.body_snr_db),
         "near_rel_db": _rel_db(near_tot, float(np.sum(body))),
         "far_rel_db": _rel_db(float(np.sum(far_f)), float(np.sum(body))),
         "near_z": _z(near_tot, int(near.sum())),
