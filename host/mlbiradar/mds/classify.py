@@ -17,9 +17,8 @@ so its answer is trusted only where it was trained and where the physics backs i
   :data:`OOD_QUANTILES` of the training features widened by :data:`OOD_MARGIN` of the
   feature's training std; ``meta.x_lo`` / ``meta.x_hi`` of the model file);
 * ``bird`` needs positive evidence of a flapping target (:func:`bird_evidence`): wing
-  sidebands near the body, or a body echo that fluctuates frame to frame while the track
-  would have shown a drone's rotor plateau and shows none; a steady rotor-free reflector
-  is ``unknown``;
+  sidebands near the body, or a body echo that fluctuates frame to frame (around its
+  range trend) with no band-wide excess; a steady rotor-free reflector is ``unknown``;
 * ``drone`` from the model (no HERM comb) needs a rotor plateau: far excess at
   z >= :data:`CLUTTER_EVIDENCE_Z`;
 * ``clutter`` needs evidence of absence (:data:`CLUTTER_EVIDENCE_Z`);
@@ -63,7 +62,7 @@ OOD_MARGIN = 0.5
 OOD_CONFIDENCE_CAP = 0.5
 #: "bird" needs positive evidence of a flapping target (bird_evidence), either
 #: wing sidebands: near-body excess at near_z >= BIRD_NEAR_Z (near_z is not a calibrated
-#: z: on 160 steady rotor-free point targets, 12-35 dB, 8-32 frames, it reached 11.9),
+#: z: on 160 steady rotor-free point targets, 8-35 dB, 8-32 frames, it reached 11.9),
 #: between BIRD_NEAR_MIN_REL_DB (above the leakage of a bright point target's
 #: Hann-windowed peak, -28 dB on the foreign point target) and BIRD_NEAR_MAX_REL_DB, and
 #: above the far (band-wide) excess,
@@ -71,11 +70,11 @@ BIRD_NEAR_Z = 15.0
 BIRD_NEAR_MIN_REL_DB = -25.0
 BIRD_NEAR_MAX_REL_DB = 0.0
 #: or a fluctuating echo (the wing-beat modulation of the body echo, which gapped frames
-#: sample without resolving its rate): frame-to-frame std of the body peak >=
-#: BIRD_FLUCT_DB + the std noise alone gives (fluct_noise_db) over at least
-#: BIRD_FLUCT_FRAMES frames, with no band-wide excess (far_z below CLUTTER_EVIDENCE_Z).
-#: Steady point targets: 0.13-1.44 dB (12-35 dB SNR; 0.42 dB on the foreign capture);
-#: the simulator's birds: 2.2-4.5 dB.  Evidence that rotors would have shown is not
+#: sample without resolving its rate): frame-to-frame std of the body peak around a
+#: straight line in time (features.body_fluct_db) >= BIRD_FLUCT_DB + the std noise alone
+#: gives (fluct_noise_db) over at least BIRD_FLUCT_FRAMES frames, with no band-wide
+#: excess (far_z below CLUTTER_EVIDENCE_Z).  Steady point targets: 0.05-1.74 dB (8-35 dB
+#: SNR, the largest at the lowest SNR); the simulator's birds: 2.2-4.5 dB.  Evidence that rotors would have shown is not
 #: required: 12 frames of 256 chirps rarely give it (docs/mds.md), and the model's
 #: posterior carries it.
 BIRD_FLUCT_DB = 1.5
