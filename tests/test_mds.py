@@ -246,3 +246,23 @@ def test_stage_without_tracks_uses_detection_chains(tmp_path):
     ch = ctx.metrics["mds"]["detection_chains"]["d1"]
     assert ch["n_frames"] == 6
     assert ctx.figures and "detection chain" in ctx.figures[0][0]
+
+
+def test_cube_slow_time_per_gate_equals_the_whole_cube_transform():
+    """The board path recovers a gate's slow time from the cube (no range-gate tap) gate by
+    gate; it must equal the inverse Doppler FFT of the whole cube bit for bit."""
+    from mlbiradar.mds import gate
+    rng = np.random.default_rng(0)
+    cube = rng.normal(size=(5, 64, 96)) + 1j * rng.normal(size=(5, 64, 96))
+    full = np.fft.ifft(cube, axis=1)
+    st = gate.CubeSlowTime(cube)
+    assert st.shape == cube.shape
+    for g in (0, 17, 95):
+        assert np.array_equal(st[:, :, g], full[:, :, g])
+    idx = np.array([3, 4, 5, 40, 90])
+    assert np.array_equal(st[:, :, idx], full[:, :, idx])
+    assert gate.noise_power(st, around=40) == gate.noise_power(full, around=40)
+    assert gate.noise_power(st) == gate.noise_power(full)
+    assert gate.best_gate(st, 17.3) == gate.best_gate(full, 17.3)
+    with pytest.raises(TypeError):
+        st[0]

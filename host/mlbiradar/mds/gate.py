@@ -24,7 +24,26 @@ def profiles(products: FrameProducts) -> Tuple[np.ndarray, str]:
     applied to it ("rect" for the range-gate tap, "hann" when recovered from the cube)."""
     if products.range_profiles is not None:
         return np.asarray(products.range_profiles), "rect"
-    return np.fft.ifft(np.asarray(products.cube), axis=1), "hann"
+    return CubeSlowTime(products.cube), "hann"
+
+
+class CubeSlowTime:
+    """The slow time of the cube's gates, by inverse Doppler FFT of only the gates asked for
+    (``st[:, :, g]`` with g an int or an index array; ``shape`` as the cube's).  The board
+    path has no range-gate tap: transforming the whole cube each frame cost more than the
+    rest of the MDS stage (1 ms of 1.8 ms per 64-chirp frame, 10 of 13 ms at 256), while a
+    detection needs its gate +- GATE_SEARCH and the noise gates around it.  Each gate's
+    transform is independent, so the values are those of the whole-cube transform."""
+
+    def __init__(self, cube: np.ndarray):
+        self.cube = np.asarray(cube)
+        self.shape = self.cube.shape
+
+    def __getitem__(self, key):
+        if not (isinstance(key, tuple) and len(key) == 3 and key[0] == slice(None)
+                and key[1] == slice(None)):
+            raise TypeError("CubeSlowTime supports st[:, :, gates] only")
+        return np.fft.ifft(self.cube[:, :, key[2]], axis=1)
 
 
 #: gates on each side of the target used for its local noise level (skipping the nearest
