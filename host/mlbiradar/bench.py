@@ -187,13 +187,16 @@ def board_chain(cfg: RadarConfig, products: Sequence[FrameProducts], repeats: in
     from .board.dma import decode_products, encode_packet
     from .packets import parse_packet
     bufs = [encode_packet(p) for p in products]
-    dec, board = [], []
+    dec = []
+    # timed as the board runs it: a frame is received, used and let go, so its memory is
+    # reused by the next (holding every decoded frame would time fresh pages instead)
     for _ in range(max(repeats, 1)):
-        board = []
         for buf in bufs:
             t0, c0 = time.perf_counter(), time.process_time()
-            board.append(decode_products(parse_packet(buf), cfg))
+            q = decode_products(parse_packet(buf), cfg)
             dec.append((time.perf_counter() - t0, time.process_time() - c0))
+            del q
+    board = [decode_products(parse_packet(buf), cfg) for buf in bufs]
     h = host_chain(cfg, board, repeats, stages)
     name = "DMA receive (parse + decode)"
     w, c = statistics.median(x for x, _ in dec), statistics.median(y for _, y in dec)
