@@ -7,7 +7,7 @@ from typing import Dict, List, Mapping, Optional, Sequence
 import numpy as np
 
 from ..config import RadarConfig
-from . import classify, features as feat, herm, maps
+from . import classify, clutter, features as feat, herm, maps
 from .synth import Record
 
 
@@ -73,9 +73,22 @@ def analyze(cfg: RadarConfig, records: Sequence[Record], rows: Sequence[Mapping[
             ref = ref if np.all(np.isfinite(ref)) else None
     else:
         ref = np.asarray(ref_speed_mps, float)
+    # static clutter in the gate: cancelled per frame where the body is clear of 0 m/s
+    # (clutter.cancel_static), by the track's / detection's speed and by the body found on
+    # a first map (without a reference only the latter; a clutter line stronger than the
+    # body puts it at 0: nothing is cancelled)
+    c = cfg.replace(chirps_per_frame=x.shape[-1])
+    v_meas = maps.build_map(cfg, x, npow, t, win=window, pad=1, ref_speed_mps=ref).body_speed_mps
+    x, static_db = clutter.cancel_static(x, v_meas if ref is None else ref, npow,
+                                         v_un=c.unambiguous_speed_mps, dv=c.speed_resolution_mps,
+                                         shape=clutter.slow_time_shape(window, x.shape[-1]),
+                                         measured_speed_mps=v_meas)
     m = maps.build_map(cfg, x, npow, t, win=window, pad=herm.PAD, ref_speed_mps=ref)
     h = herm.estimate_track(cfg, x, m, noise_power=npow)
     f = feat.features(m, h, rows)
+    # not model inputs: how many frames had a static part cancelled, and its median level
+    f["static_cancelled_frac"] = float(np.mean(np.isfinite(static_db)))
+    f["static_db"] = float(np.nanmedian(static_db)) if np.any(np.isfinite(static_db)) else 0.0
     if not rows:
         # no track (a gate and a time span): the radial body speed stands in for the
         # trajectory (a lower bound of the speed; vertical motion unseen)
