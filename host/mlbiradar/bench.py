@@ -208,6 +208,22 @@ def board_chain(cfg: RadarConfig, products: Sequence[FrameProducts], repeats: in
     return out
 
 
+#: rounds of the host-chain measurement (interleaved sim path / board path)
+ROUNDS = 5
+
+
+def median_of_rounds(runs: Sequence[Dict[str, Any]]) -> Dict[str, Any]:
+    """Per part the median over rounds (wall and CPU apart); the totals of every round are
+    kept in ``_rounds_total`` (wall) so the spread is reported beside the median."""
+    out: Dict[str, Any] = dict(runs[-1])
+    for name, v in runs[-1].items():
+        if not name.startswith("_") and isinstance(v, float):
+            out[name] = statistics.median(r[name] for r in runs)
+    out["_cpu"] = {name: statistics.median(r["_cpu"][name] for r in runs) for name in runs[-1]["_cpu"]}
+    out["_rounds_total"] = [r["total"] for r in runs]
+    return out
+
+
 def _chain_rows(chains: Dict[int, Dict[str, Any]]) -> List[str]:
     lines = ["| chirps | part | wall time (ms) | CPU time (ms) | frame period (ms) | share of frame | "
              "share of the 1/10 budget, wall / CPU |", "|---|---|---|---|---|---|---|"]
@@ -284,11 +300,16 @@ def run(quick: bool = False) -> Dict[str, Any]:
             tf.append(time.perf_counter() - t0)
         res["fabric"][n] = statistics.median(tf)
         reps = 2 if quick else (6 if n == 64 else 4)
-        h = host_chain(cfg, prods, reps, STAGES)
-        h["frame_s"] = cfg.frame_s
-        res["host"][n] = h
-        res["board"][n] = board_chain(cfg, prods, reps, STAGES)
-        res["board"][n]["frame_s"] = cfg.frame_s
+        # this VM's speed drifts by +-30 % over tens of seconds (other tenants): the chains
+        # are measured in interleaved rounds and each part reported as the median over rounds
+        rounds = 1 if quick else ROUNDS
+        hs, bs = [], []
+        for _ in range(rounds):
+            hs.append(host_chain(cfg, prods, reps, STAGES))
+            bs.append(board_chain(cfg, prods, reps, STAGES))
+        for key, runs in (("host", hs), ("board", bs)):
+            res[key][n] = median_of_rounds(runs)
+            res[key][n]["frame_s"] = cfg.frame_s
     # other work on the machine inflates every number: record the load it ran under
     res["load"] = (load0, os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan"))
     res["owners"] = [(what, mod, _owner_bench(mod, quick)) for what, mod in OWNER_BENCHES]
@@ -307,6 +328,15 @@ def table(res: Dict[str, Any]) -> str:
         lines += ["", "### The same chain on the board's path (`board_chain`): DMA product packets -> receive "
                   "-> the same stages; no range-gate tap, so MdsStage recovers the slow time from the cube", ""]
         lines += [r.replace("| chirps | part |", "| chirps | part (board path) |") for r in _chain_rows(res["board"])]
+    spread = [f"{n} chirps {min(h['_rounds_total'])*1e3:.2f}–{max(h['_rounds_total'])*1e3:.2f} ms"
+              for n, h in res["host"].items() if h.get("_rounds_total")]
+    bspread = [f"{n} chirps {min(h['_rounds_total'])*1e3:.2f}–{max(h['_rounds_total'])*1e3:.2f} ms"
+               for n, h in res.get("board", {}).items() if h.get("_rounds_total")]
+    if spread:
+        n_r = len(next(iter(res["host"].values()))["_rounds_total"])
+        lines += ["", f"Each part: the median over {n_r} rounds (sim path and board path interleaved); "
+                  "the totals of single rounds ranged over " + ", ".join(spread) + " (sim path) and "
+                  + ", ".join(bspread) + " (board path, below)."]
     flights = [f"{n} chirps: {h['_flights']} flights of {h['_frames']} frames, at most "
                f"{h['_online_tracks']} confirmed online tracks" for n, h in res["host"].items() if "_flights" in h]
     if flights:
