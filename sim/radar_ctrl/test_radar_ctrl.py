@@ -77,7 +77,8 @@ class TB:
         cocotb.start_soon(self.products())
 
     async def sysref(self, period):
-        await Timer(round(self.r.uniform(0.3, CLK_NS - 0.3), 3), unit="ns")
+        # a whole number of picoseconds: a float of ns such as 2.042 need not be one exactly
+        await Timer(self.r.randint(300, int(CLK_NS * 1000) - 300), unit="ps")
         while True:
             self.dut.sysref_in.value = 1
             await Timer(4 * CLK_NS, unit="ns")

@@ -60,7 +60,8 @@ def model(samp, arm, stages, div, delay):
 
 async def drive_sysref(dut, r, period_cycles, n_edges, high_cycles=4, glitch_at=None):
     """SYSREF with edges at a random fraction of the clock period (asynchronous)."""
-    await Timer(round(r.uniform(0.3, CLK_NS - 0.3), 3), unit="ns")
+    # a whole number of picoseconds: a float of ns such as 2.042 need not be one exactly
+    await Timer(r.randint(300, int(CLK_NS * 1000) - 300), unit="ps")
     for e in range(n_edges):
         p = period_cycles + (3 if glitch_at is not None and e == glitch_at else 0)
         dut.sysref_in.value = 1
