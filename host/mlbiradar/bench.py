@@ -224,8 +224,8 @@ def median_of_rounds(runs: Sequence[Dict[str, Any]]) -> Dict[str, Any]:
     return out
 
 
-def _chain_rows(chains: Dict[int, Dict[str, Any]]) -> List[str]:
-    lines = ["| chirps | part | wall time (ms) | CPU time (ms) | frame period (ms) | share of frame | "
+def _chain_rows(chains: Dict[int, Dict[str, Any]], part: str = "part") -> List[str]:
+    lines = [f"| chirps | {part} | wall time (ms) | CPU time (ms) | frame period (ms) | share of frame | "
              "share of the 1/10 budget, wall / CPU |", "|---|---|---|---|---|---|---|"]
     for n, h in chains.items():
         fs = h["frame_s"]
@@ -327,16 +327,16 @@ def table(res: Dict[str, Any]) -> str:
     if res.get("board"):
         lines += ["", "### The same chain on the board's path (`board_chain`): DMA product packets -> receive "
                   "-> the same stages; no range-gate tap, so MdsStage recovers the slow time from the cube", ""]
-        lines += [r.replace("| chirps | part |", "| chirps | part (board path) |") for r in _chain_rows(res["board"])]
-    spread = [f"{n} chirps {min(h['_rounds_total'])*1e3:.2f}–{max(h['_rounds_total'])*1e3:.2f} ms"
-              for n, h in res["host"].items() if h.get("_rounds_total")]
-    bspread = [f"{n} chirps {min(h['_rounds_total'])*1e3:.2f}–{max(h['_rounds_total'])*1e3:.2f} ms"
-               for n, h in res.get("board", {}).items() if h.get("_rounds_total")]
-    if spread:
+        lines += _chain_rows(res["board"], "part (board path)")
+
+    def spread(chains):
+        return ", ".join(f"{n} chirps {min(h['_rounds_total'])*1e3:.2f}–{max(h['_rounds_total'])*1e3:.2f} ms"
+                         for n, h in chains.items() if h.get("_rounds_total"))
+    if spread(res["host"]):
         n_r = len(next(iter(res["host"].values()))["_rounds_total"])
         lines += ["", f"Each part: the median over {n_r} rounds (sim path and board path interleaved); "
-                  "the totals of single rounds ranged over " + ", ".join(spread) + " (sim path) and "
-                  + ", ".join(bspread) + " (board path, below)."]
+                  f"the totals of single rounds ranged over {spread(res['host'])} (sim path) and "
+                  f"{spread(res.get('board', {}))} (board path)."]
     flights = [f"{n} chirps: {h['_flights']} flights of {h['_frames']} frames, at most "
                f"{h['_online_tracks']} confirmed online tracks" for n, h in res["host"].items() if "_flights" in h]
     if flights:
