@@ -69,9 +69,9 @@ class LiveChain:
         self._tmp = tempfile.TemporaryDirectory(prefix="mlbiradar-live-") if out_dir is None else None
         self.out_dir = Path(out_dir) if out_dir is not None else Path(self._tmp.name)
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        cal_path = self._calibration_path(calibration)
+        cal = self._calibration_source(calibration)
         self.detector = Detector(cfg, settings)
-        self.ctx = Context(cfg=cfg, out_dir=self.out_dir, calibration=cal_path)
+        self.ctx = Context(cfg=cfg, out_dir=self.out_dir, calibration=cal)
         self.ctx.detector = self.detector
         # the angle stage loads (and checks against cfg) the calibration itself; live, its
         # history is bounded (60 s of frames) so a long session does not grow without end
@@ -93,7 +93,8 @@ class LiveChain:
         self.cpu_s: Dict[str, List[float]] = {k: [] for k in PARTS}
 
     # ------------------------------------------------------------------------------------
-    def _calibration_path(self, calibration: Any) -> Any:
+    def _calibration_source(self, calibration: Any) -> Any:
+        """None, the Calibration object itself, or the path of an existing calibration file."""
         if calibration is None:
             return None
         from .mlbi.calibration import Calibration
